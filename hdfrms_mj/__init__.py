@@ -1,0 +1,11 @@
+"""hdfrms-mj: a hydraulic-driven flexible robotic manipulator simulated in MuJoCo.
+
+The plant (parameters, MJCF model, hydraulic actuators, sensors) lives in
+:mod:`hdfrms_mj.plant`; the designer's models (assumed-mode model, exact beam theory,
+feasibility) in :mod:`hdfrms_mj.design`; the command line in :mod:`hdfrms_mj.cli`.
+"""
+
+from hdfrms_mj.errors import DivergenceError, HdfrmsError
+
+__version__ = "0.1.0"
+__all__ = ["HdfrmsError", "DivergenceError", "__version__"]

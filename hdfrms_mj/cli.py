@@ -1,0 +1,122 @@
+"""The ``hdfrms`` command line.
+
+Every subcommand turns a :class:`~hdfrms_mj.errors.HdfrmsError` into one line on stderr and
+exit status 2, without a traceback and without partial output files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from hdfrms_mj.errors import HdfrmsError
+
+
+def _preset_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--preset", default="paper",
+                   help="shipped preset name (paper, feasible) or path to a TOML file")
+
+
+def _payload(text: str) -> float:
+    from hdfrms_mj.params import check_payload
+
+    return check_payload(_float(text, "--payload"), "--payload")
+
+
+def _float(text: str, what: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise HdfrmsError(f"{what} {text!r} is not a number") from None
+
+
+def _segments(text: str) -> int:
+    from hdfrms_mj.params import check_segments
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise HdfrmsError(f"--segments {text!r} must be an integer of at least 1") from None
+    return check_segments(value)
+
+
+def cmd_model(args) -> int:
+    """Write the generated MJCF and print a summary."""
+    import mujoco
+
+    from hdfrms_mj.design.beam import CLAMPED, PINNED
+    from hdfrms_mj.outputs.files import write_text
+    from hdfrms_mj.params import load_preset
+    from hdfrms_mj.plant.linear import link3_frequencies_hz
+    from hdfrms_mj.plant.model import build
+
+    preset = load_preset(args.preset)
+    arm = build(preset, _segments(args.segments), _payload(args.payload))
+    write_text(args.xml, arm.xml)
+    mujoco.MjModel.from_xml_path(str(args.xml))  # what a user will do with it
+    n = min(2, arm.segments) if arm.segments > 1 else 1
+    free = link3_frequencies_hz(arm, PINNED, n)
+    locked = link3_frequencies_hz(arm, CLAMPED, n)
+    m = arm.model
+    summary = {
+        "preset": preset.name,
+        "segments": arm.segments,
+        "payload_kg": float(m.body_mass[arm.payload_body]),
+        "total_mass_kg": float(m.body_mass.sum()),
+        "dof": int(m.nv),
+        "timestep_s": float(m.opt.timestep),
+        "link3_hz_theta3_free": [round(float(f), 4) for f in free],
+        "link3_hz_theta3_locked": [round(float(f), 4) for f in locked],
+        "xml": str(args.xml),
+    }
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"wrote {args.xml}  (preset {preset.name}, N = {arm.segments} segments)")
+        print(f"  total mass        {summary['total_mass_kg']:.3f} kg "
+              f"(payload {summary['payload_kg']:g} kg)")
+        print(f"  degrees of freedom {m.nv}  (theta1-3 + {arm.segments} link-3 hinges)")
+        print("  link 3 bending, theta3 free   " + " / ".join(f"{f:.3f}" for f in free) + " Hz")
+        print("  link 3 bending, theta3 locked " + " / ".join(f"{f:.3f}" for f in locked) + " Hz")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hdfrms",
+        description="Hydraulic-driven flexible robotic manipulator in MuJoCo.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("model", help="write the generated MJCF and print its summary")
+    _preset_arg(p)
+    p.add_argument("--segments", default="10", help="hinges of link 3, N >= 1 (default 10)")
+    p.add_argument("--payload", default="0", help="payload mass in kg (default 0)")
+    p.add_argument("--xml", required=True, help="where to write the MJCF file")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=cmd_model)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse already printed its one-line usage error
+        return int(exc.code or 0)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args) or 0)
+    except HdfrmsError as exc:
+        print(f"hdfrms: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hdfrms: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""The designer's models: exact beam theory, the assumed-mode model, feasibility."""

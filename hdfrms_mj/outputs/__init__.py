@@ -1,0 +1,1 @@
+"""Run-time outputs: plots, videos."""

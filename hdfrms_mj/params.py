@@ -1,0 +1,311 @@
+"""Plant parameters: frozen dataclasses in SI units, loaded from TOML presets.
+
+A preset is a TOML file with the tables ``[mechanism]``, ``[fluid]``, ``[motor]``,
+``[cylinder2]``, ``[cylinder3]`` and ``[physical]``. Every key of every table must be given
+(no silent defaults), no other key is accepted, and each value is checked against its rule
+(positive, non-negative, finite, a boolean). A violation raises :class:`HdfrmsError` with one
+line that names the file, the key and the rule, e.g.::
+
+    preset my.toml: [mechanism] link3_length_m = -6.0 must be positive (m)
+
+Shipped presets (``hdfrms_mj/presets/*.toml``) are addressed by name (``paper``,
+``feasible``); anything else is read as a path, so a user's copy works wherever a name does.
+
+Table 3 of the paper, hazard H5 (see ``docs/hazards.md``): the gains Kii, Ki are printed in
+cm/A and are stored here in m/A (0.10 and 0.08 m/A); D = 0.2 is a displacement in m^3/rad; the
+unlabelled pairs are assigned by the flow each actuator must pass: the motor (0.3 m^3/s at
+1.5 rad/s) takes the large valve (w_i = 0.08 m, C_di = 0.85, K_ii = 0.10 m/A, K_ci = 6e-13,
+C_tm1 = 7e-13), the cylinders (a few litres per second) the small one (w = 0.04 m, C_d = 0.8,
+K_i = 0.08 m/A, K_c = 4e-13, C_tmi = 5e-13).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+
+from hdfrms_mj.errors import HdfrmsError
+
+POSITIVE = "positive"
+NONNEGATIVE = "nonnegative"
+FINITE = "finite"
+BOOL = "bool"
+FRACTION = "fraction"  # in [0, 1)
+
+
+def _q(rule: str, unit: str, doc: str):
+    """A dataclass field carrying its validation rule, unit and meaning."""
+    return field(metadata={"rule": rule, "unit": unit, "doc": doc})
+
+
+@dataclass(frozen=True)
+class Mechanism:
+    """Links, lumped actuator masses and the flexible link (paper Table 3, section 2)."""
+
+    link1_length_m: float = _q(POSITIVE, "m", "L1, height of the column (link 1)")
+    link1_radius_top_m: float = _q(POSITIVE, "m", "r1, top radius of the column")
+    link1_radius_bottom_m: float = _q(POSITIVE, "m", "r2, bottom radius of the column")
+    link1_density_kg_m: float = _q(POSITIVE, "kg/m", "rho1, mass per length of link 1")
+    link2_length_m: float = _q(POSITIVE, "m", "L2, length of link 2")
+    link2_density_kg_m: float = _q(POSITIVE, "kg/m", "rho2, mass per length of link 2")
+    link3_length_m: float = _q(POSITIVE, "m", "L3, length of the flexible link 3")
+    link3_density_kg_m: float = _q(POSITIVE, "kg/m", "rho3, mass per length of link 3")
+    link3_bending_stiffness_nm2: float = _q(POSITIVE, "N m^2", "EI of link 3")
+    link3_damping_ratio: float = _q(FRACTION, "-", "structural damping ratio of link 3's mode 1")
+    joint2_actuator_mass_kg: float = _q(NONNEGATIVE, "kg", "m2, lumped at joint 2")
+    joint3_actuator_mass_kg: float = _q(NONNEGATIVE, "kg", "m3, lumped at joint 3")
+    gravity_m_s2: float = _q(NONNEGATIVE, "m/s^2", "gravitational acceleration")
+
+
+@dataclass(frozen=True)
+class Fluid:
+    """Oil and supply (paper Table 3)."""
+
+    bulk_modulus_pa: float = _q(POSITIVE, "Pa", "beta_e, effective bulk modulus")
+    density_kg_m3: float = _q(POSITIVE, "kg/m^3", "rho, oil density")
+    supply_pa: float = _q(POSITIVE, "Pa", "Ps, supply pressure")
+    tank_pa: float = _q(NONNEGATIVE, "Pa", "Pt, tank pressure")
+
+
+@dataclass(frozen=True)
+class Motor:
+    """Valve-controlled rotary motor on joint 1 (paper eq. 16-17)."""
+
+    displacement_m3_rad: float = _q(POSITIVE, "m^3/rad", "D, so that tau = D P_L (H5)")
+    valve_width_m: float = _q(POSITIVE, "m", "w_i, area gradient of the valve")
+    discharge_coefficient: float = _q(POSITIVE, "-", "C_di")
+    valve_gain_m_a: float = _q(POSITIVE, "m/A", "K_ii = K_v K_a, spool travel per ampere")
+    flow_pressure_coeff_m3_pa_s: float = _q(NONNEGATIVE, "m^3/(Pa s)", "K_ci")
+    leakage_coeff_m3_pa_s: float = _q(NONNEGATIVE, "m^3/(Pa s)", "C_tm1; across the motor in physical fidelity")
+    total_volume_m3: float = _q(POSITIVE, "m^3", "V_t, both lines together")
+    port_volume_m3: float = _q(POSITIVE, "m^3", "volume of each port line (physical fidelity)")
+    viscous_friction_nms: float = _q(NONNEGATIVE, "N m s/rad", "viscous friction (physical)")
+    coulomb_friction_nm: float = _q(NONNEGATIVE, "N m", "Coulomb friction (physical)")
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """Valve-controlled asymmetric cylinder on joint 2 or 3 (paper eq. 11-15).
+
+    Mounting: y^2 = a^2 + b^2 + 2 a b cos(theta + offset), a along the previous link
+    (backwards from the joint), b along the driven link; J = dy/dtheta (PHYSICS.md section 2).
+    """
+
+    mount_previous_m: float = _q(POSITIVE, "m", "a: L11 (joint 2) or L22 (joint 3)")
+    mount_driven_m: float = _q(POSITIVE, "m", "b: L21 (joint 2) or L31 (joint 3)")
+    mount_offset_rad: float = _q(FINITE, "rad", "offset angle of the driven-link mount (H3)")
+    area1_m2: float = _q(POSITIVE, "m^2", "A1, area of the chamber that extends the rod")
+    area2_m2: float = _q(POSITIVE, "m^2", "A2, area of the chamber that retracts the rod")
+    stroke_m: float = _q(POSITIVE, "m", "L, stroke")
+    valve_width_m: float = _q(POSITIVE, "m", "w, area gradient of the valve")
+    discharge_coefficient: float = _q(POSITIVE, "-", "C_d")
+    valve_gain_m_a: float = _q(POSITIVE, "m/A", "K_i = K_v K_a")
+    flow_pressure_coeff_m3_pa_s: float = _q(NONNEGATIVE, "m^3/(Pa s)", "K_c")
+    leakage_coeff_m3_pa_s: float = _q(NONNEGATIVE, "m^3/(Pa s)", "C_tm; across the piston in physical fidelity")
+    total_volume_m3: float = _q(POSITIVE, "m^3", "V_t of the load-pressure model (H6)")
+    dead_volume_m3: float = _q(POSITIVE, "m^3", "volume of each chamber at its end of stroke")
+    end_clearance_m: float = _q(NONNEGATIVE, "m", "extension beyond a + b, the longest mounting length")
+    viscous_friction_ns_m: float = _q(NONNEGATIVE, "N s/m", "viscous friction (physical)")
+    coulomb_friction_n: float = _q(NONNEGATIVE, "N", "Coulomb friction (physical)")
+    stribeck_friction_n: float = _q(NONNEGATIVE, "N", "static minus Coulomb (physical)")
+
+
+@dataclass(frozen=True)
+class Physical:
+    """Effects of the physical (two-chamber) fidelity, each switchable."""
+
+    laminar_pressure_pa: float = _q(POSITIVE, "Pa", "orifice laminar region half-width")
+    relief_pressure_pa: float = _q(POSITIVE, "Pa", "relief valve setting of every chamber")
+    cavitation_pressure_pa: float = _q(NONNEGATIVE, "Pa", "floor kept by anti-cavitation valves")
+    stribeck_velocity_m_s: float = _q(POSITIVE, "m/s", "Stribeck velocity")
+    friction_smoothing_m_s: float = _q(POSITIVE, "m/s", "tanh width of Coulomb friction")
+    leakage: bool = _q(BOOL, "-", "internal leakage (the actuators' leakage_coeff) on")
+    friction: bool = _q(BOOL, "-", "viscous + Coulomb/Stribeck friction on")
+    relief: bool = _q(BOOL, "-", "relief valves on")
+    cavitation: bool = _q(BOOL, "-", "anti-cavitation floor on")
+    end_stops: bool = _q(BOOL, "-", "end-of-stroke stops on")
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A whole plant description."""
+
+    name: str
+    mechanism: Mechanism
+    fluid: Fluid
+    motor: Motor
+    cylinder2: Cylinder
+    cylinder3: Cylinder
+    physical: Physical
+
+    @property
+    def cylinders(self) -> tuple[Cylinder, Cylinder]:
+        return (self.cylinder2, self.cylinder3)
+
+    def replace(self, **tables) -> Preset:
+        """A copy with whole tables, or ``table__key=value`` entries, replaced."""
+        out = {}
+        for key, value in tables.items():
+            if "__" in key:
+                table, name = key.split("__", 1)
+                base = out.get(table, getattr(self, table))
+                out[table] = dataclasses.replace(base, **{name: value})
+            else:
+                out[key] = value
+        return dataclasses.replace(self, **out)
+
+
+_TABLES = {
+    "mechanism": Mechanism,
+    "fluid": Fluid,
+    "motor": Motor,
+    "cylinder2": Cylinder,
+    "cylinder3": Cylinder,
+    "physical": Physical,
+}
+
+_RULE_TEXT = {
+    POSITIVE: "must be positive",
+    NONNEGATIVE: "must be zero or positive",
+    FINITE: "must be a finite number",
+    BOOL: "must be true or false",
+    FRACTION: "must be in [0, 1)",
+}
+
+
+def _check_value(where: str, key: str, value, rule: str, unit: str) -> float | bool:
+    """Apply one rule; return the value in its stored type."""
+    fail = f"{where} {key} = {value!r} {_RULE_TEXT[rule]}" + (f" ({unit})" if unit != "-" else "")
+    if rule == BOOL:
+        if not isinstance(value, bool):
+            raise HdfrmsError(fail)
+        return value
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise HdfrmsError(f"{where} {key} = {value!r} must be a number")
+    value = float(value)
+    if not math.isfinite(value):
+        raise HdfrmsError(f"{where} {key} = {value!r} must be a finite number")
+    ok = {
+        POSITIVE: value > 0,
+        NONNEGATIVE: value >= 0,
+        FINITE: True,
+        FRACTION: 0 <= value < 1,
+    }[rule]
+    if not ok:
+        raise HdfrmsError(fail)
+    return value
+
+
+def _build_table(source: str, table: str, cls, raw) -> object:
+    where = f"preset {source}: [{table}]"
+    if not isinstance(raw, dict):
+        raise HdfrmsError(f"preset {source}: [{table}] must be a table")
+    known = {f.name: f for f in fields(cls)}
+    for key in raw:
+        if key not in known:
+            raise HdfrmsError(f"{where} unknown key '{key}' (known: {', '.join(known)})")
+    values = {}
+    for name, f in known.items():
+        if name not in raw:
+            raise HdfrmsError(f"{where} missing key '{name}' ({f.metadata['doc']})")
+        values[name] = _check_value(where, name, raw[name], f.metadata["rule"], f.metadata["unit"])
+    return cls(**values)
+
+
+def _cross_checks(source: str, p: Preset) -> None:
+    """Rules that relate several keys."""
+    m = p.mechanism
+    if m.link1_radius_top_m > m.link1_radius_bottom_m:
+        raise HdfrmsError(
+            f"preset {source}: [mechanism] link1_radius_top_m must not exceed link1_radius_bottom_m"
+        )
+    if p.fluid.tank_pa >= p.fluid.supply_pa:
+        raise HdfrmsError(f"preset {source}: [fluid] tank_pa must be below supply_pa")
+    ph = p.physical
+    if ph.relief_pressure_pa <= p.fluid.supply_pa:
+        raise HdfrmsError(f"preset {source}: [physical] relief_pressure_pa must exceed supply_pa")
+    if ph.cavitation_pressure_pa > p.fluid.tank_pa:
+        raise HdfrmsError(
+            f"preset {source}: [physical] cavitation_pressure_pa must not exceed [fluid] tank_pa"
+        )
+    for name, c in (("cylinder2", p.cylinder2), ("cylinder3", p.cylinder3)):
+        extended = c.mount_previous_m + c.mount_driven_m + c.end_clearance_m
+        if c.stroke_m >= extended:
+            raise HdfrmsError(
+                f"preset {source}: [{name}] stroke_m must be shorter than the fully extended "
+                f"length mount_previous_m + mount_driven_m + end_clearance_m ({extended:g} m)"
+            )
+
+
+def preset_from_dict(raw: dict, source: str = "<dict>") -> Preset:
+    """Validate a parsed TOML document and build a :class:`Preset`."""
+    for table in raw:
+        if table not in _TABLES and table != "name":
+            raise HdfrmsError(
+                f"preset {source}: unknown table [{table}] (known: {', '.join(_TABLES)})"
+            )
+    tables = {}
+    for table, cls in _TABLES.items():
+        if table not in raw:
+            raise HdfrmsError(f"preset {source}: missing table [{table}]")
+        tables[table] = _build_table(source, table, cls, raw[table])
+    name = raw.get("name", Path(source).stem)
+    if not isinstance(name, str):
+        raise HdfrmsError(f"preset {source}: name must be a string")
+    preset = Preset(name=name, **tables)
+    _cross_checks(source, preset)
+    return preset
+
+
+def shipped_presets() -> list[str]:
+    """Names of the presets shipped with the package."""
+    folder = resources.files("hdfrms_mj.presets")
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_preset(name_or_path: str | Path = "paper") -> Preset:
+    """Load a shipped preset by name, or a user's TOML file by path."""
+    text, source = _read(str(name_or_path))
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise HdfrmsError(f"preset {source}: not valid TOML ({exc})") from None
+    return preset_from_dict(raw, source)
+
+
+def _read(name_or_path: str) -> tuple[str, str]:
+    if name_or_path in shipped_presets():
+        ref = resources.files("hdfrms_mj.presets") / f"{name_or_path}.toml"
+        return ref.read_text(encoding="utf-8"), f"{name_or_path}.toml"
+    path = Path(name_or_path)
+    if not path.exists():
+        raise HdfrmsError(
+            f"preset '{name_or_path}' is neither a shipped preset "
+            f"({', '.join(shipped_presets())}) nor an existing file"
+        )
+    try:
+        return path.read_text(encoding="utf-8"), str(path)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise HdfrmsError(f"preset {path}: cannot be read ({exc})") from None
+
+
+def check_payload(payload_kg: float, what: str = "payload") -> float:
+    """A payload mass in kg: finite and non-negative."""
+    try:
+        value = float(payload_kg)
+    except (TypeError, ValueError):
+        raise HdfrmsError(f"{what} {payload_kg!r} must be a number of kg") from None
+    if not math.isfinite(value) or value < 0:
+        raise HdfrmsError(f"{what} = {payload_kg!r} kg must be finite and non-negative")
+    return value
+
+
+def check_segments(segments: int) -> int:
+    """A number of link-3 segments: an integer of at least 1."""
+    if isinstance(segments, bool) or int(segments) != segments or segments < 1:
+        raise HdfrmsError(f"segments = {segments!r} must be an integer of at least 1")
+    return int(segments)

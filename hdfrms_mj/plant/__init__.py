@@ -1,0 +1,1 @@
+"""The plant: MJCF model of the arm, payload schedules, hydraulic actuators, sensors."""

@@ -1,0 +1,62 @@
+"""Small-motion analysis of the MuJoCo chain: link-3 bending frequencies and statics.
+
+About the straight pose (qpos = 0), without gravity, the chain's equations are
+M_s x'' + K_s x = f with M_s the sub-block of MuJoCo's joint-space inertia (``mj_fullM``)
+over the chosen degrees of freedom and K_s = diag(``jnt_stiffness``). The rest of the arm
+is held still. With theta3 free ("pinned") its dof is kept (zero stiffness, one rigid
+mode, dropped); with theta3 locked ("clamped") only the hinges are kept.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from scipy.linalg import eigh
+
+from hdfrms_mj.design.beam import BOUNDARIES, PINNED
+from hdfrms_mj.plant.model import ArmModel
+
+
+def _straight_data(arm: ArmModel) -> mujoco.MjData:
+    data = mujoco.MjData(arm.model)
+    data.qpos[:] = 0.0
+    mujoco.mj_forward(arm.model, data)
+    return data
+
+
+def _dofs(arm: ArmModel, boundary: str) -> np.ndarray:
+    if boundary not in BOUNDARIES:
+        raise ValueError(f"boundary must be one of {BOUNDARIES}")
+    hinges = list(arm.hinge_dof)
+    return np.array(([arm.joint_dof[2]] if boundary == PINNED else []) + hinges)
+
+
+def link3_frequencies_hz(arm: ArmModel, boundary: str, count: int = 2) -> np.ndarray:
+    """First ``count`` bending frequencies of link 3 in Hz, from MuJoCo's M and K."""
+    model = arm.model
+    data = _straight_data(arm)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    dofs = _dofs(arm, boundary)
+    mass = full[np.ix_(dofs, dofs)]
+    stiffness = np.diag([model.jnt_stiffness[model.dof_jntid[d]] for d in dofs])
+    omega2 = np.sort(eigh(stiffness, mass, eigvals_only=True))
+    if boundary == PINNED:
+        omega2 = omega2[1:]  # the rigid rotation about the pin
+    return np.sqrt(omega2[:count]) / (2 * np.pi)
+
+
+def static_tip_deflection(arm: ArmModel, tip_force_n: float) -> float:
+    """Linear static deflection of the tip under a transverse tip force, theta3 locked.
+
+    delta = J K^-1 J^T P, with J the tip site's translational Jacobian (x row) over the
+    link-3 hinges at the straight pose and K their stiffnesses.
+    """
+    model = arm.model
+    data = _straight_data(arm)
+    jacp = np.zeros((3, model.nv))
+    mujoco.mj_jacSite(model, data, jacp, None, arm.tip_site)
+    dofs = arm.hinge_dof
+    j = jacp[0, dofs]
+    k = np.array([model.jnt_stiffness[model.dof_jntid[d]] for d in dofs])
+    return float(np.sum(j * j / k) * tip_force_n)

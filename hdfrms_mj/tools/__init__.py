@@ -1,0 +1,1 @@
+"""Tools built on the plant and the designer models: validation, benchmarks."""
