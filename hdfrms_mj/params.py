@@ -23,10 +23,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
+
+import tomllib
 
 from hdfrms_mj.errors import HdfrmsError
 
@@ -80,7 +81,7 @@ class Motor:
     discharge_coefficient: float = _q(POSITIVE, "-", "C_di")
     valve_gain_m_a: float = _q(POSITIVE, "m/A", "K_ii = K_v K_a, spool travel per ampere")
     flow_pressure_coeff_m3_pa_s: float = _q(NONNEGATIVE, "m^3/(Pa s)", "K_ci")
-    leakage_coeff_m3_pa_s: float = _q(NONNEGATIVE, "m^3/(Pa s)", "C_tm1; across the motor in physical fidelity")
+    leakage_coeff_m3_pa_s: float = _q(NONNEGATIVE, "m^3/(Pa s)", "C_tm1 (motor leak, physical)")
     total_volume_m3: float = _q(POSITIVE, "m^3", "V_t, both lines together")
     port_volume_m3: float = _q(POSITIVE, "m^3", "volume of each port line (physical fidelity)")
     viscous_friction_nms: float = _q(NONNEGATIVE, "N m s/rad", "viscous friction (physical)")
@@ -105,10 +106,10 @@ class Cylinder:
     discharge_coefficient: float = _q(POSITIVE, "-", "C_d")
     valve_gain_m_a: float = _q(POSITIVE, "m/A", "K_i = K_v K_a")
     flow_pressure_coeff_m3_pa_s: float = _q(NONNEGATIVE, "m^3/(Pa s)", "K_c")
-    leakage_coeff_m3_pa_s: float = _q(NONNEGATIVE, "m^3/(Pa s)", "C_tm; across the piston in physical fidelity")
+    leakage_coeff_m3_pa_s: float = _q(NONNEGATIVE, "m^3/(Pa s)", "C_tm (piston leak, physical)")
     total_volume_m3: float = _q(POSITIVE, "m^3", "V_t of the load-pressure model (H6)")
     dead_volume_m3: float = _q(POSITIVE, "m^3", "volume of each chamber at its end of stroke")
-    end_clearance_m: float = _q(NONNEGATIVE, "m", "extension beyond a + b, the longest mounting length")
+    end_clearance_m: float = _q(NONNEGATIVE, "m", "extension beyond a + b")
     viscous_friction_ns_m: float = _q(NONNEGATIVE, "N s/m", "viscous friction (physical)")
     coulomb_friction_n: float = _q(NONNEGATIVE, "N", "Coulomb friction (physical)")
     stribeck_friction_n: float = _q(NONNEGATIVE, "N", "static minus Coulomb (physical)")

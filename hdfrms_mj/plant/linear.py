@@ -60,3 +60,26 @@ def static_tip_deflection(arm: ArmModel, tip_force_n: float) -> float:
     j = jacp[0, dofs]
     k = np.array([model.jnt_stiffness[model.dof_jntid[d]] for d in dofs])
     return float(np.sum(j * j / k) * tip_force_n)
+
+
+def link3_damping_ratios(arm: ArmModel, boundary: str, count: int = 2) -> np.ndarray:
+    """Damping ratios of link 3's first bending modes, from MuJoCo's M, C = diag(damping), K.
+
+    These are the continuous-time ratios; the ``discrete`` integrator adds about
+    omega h / 2 of numerical (backward-Euler) damping on top (0.24 % on mode 1 at no payload).
+    """
+    model = arm.model
+    data = _straight_data(arm)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    dofs = _dofs(arm, boundary)
+    mass = full[np.ix_(dofs, dofs)]
+    stiffness = np.diag([model.jnt_stiffness[model.dof_jntid[d]] for d in dofs])
+    damping = np.diag(model.dof_damping[dofs])
+    n = len(dofs)
+    minv = np.linalg.inv(mass)
+    state = np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ stiffness, -minv @ damping]])
+    poles = np.linalg.eigvals(state)
+    poles = poles[poles.imag > 1e-9]
+    poles = poles[np.argsort(np.abs(poles))]
+    return (-poles.real / np.abs(poles))[:count]

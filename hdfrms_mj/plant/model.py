@@ -34,13 +34,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from importlib import resources
 
 import mujoco
 import numpy as np
 
 from hdfrms_mj.design.beam import CLAMPED, Beam
 from hdfrms_mj.params import Preset, check_payload, check_segments
+from hdfrms_mj.plant.assets import asset_text
 
 TIMESTEP_S = 1e-4
 DEFAULT_SEGMENTS = 10
@@ -197,7 +197,7 @@ def build_xml(
     cam_front = (0.0, -far * 1.15, centre[2])
     cam_persp = (far * 0.8, -far * 0.8, centre[2] + 0.35 * far)
 
-    assets = resources.files("hdfrms_mj.assets").joinpath("materials.xml").read_text()
+    assets = asset_text("materials.xml")
 
     xml = f"""<mujoco model="hdfrms">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
