@@ -82,6 +82,41 @@ def cmd_model(args) -> int:
     return 0
 
 
+def cmd_feasibility(args) -> int:
+    """Actuator demand against capacity along the paper's trajectory (H4)."""
+    from hdfrms_mj.design.feasibility import feasibility
+    from hdfrms_mj.outputs.files import write_json
+    from hdfrms_mj.params import load_preset
+
+    preset = load_preset(args.preset)
+    payload = _payload(args.payload)
+    if args.json:
+        _check_output_file(args.json)
+    report = feasibility(preset, payload)
+    print(f"preset {preset.name}, payload {payload:g} kg, paper trajectory 0-10 s "
+          f"(rigid inverse dynamics; capacity max(A1, A2)(Ps - Pt)|J|)")
+    print(f"{'joint':>5} {'max demand':>12} {'max gravity':>12} {'min capacity':>13} "
+          f"{'max capacity':>13} {'infeasible':>11} {'(gravity)':>10}")
+    for j in report.joints:
+        print(f"{j.joint:>5} {j.max_demand_nm / 1e3:>9.1f} kNm {j.max_gravity_nm / 1e3:>9.1f} kNm"
+              f" {j.min_capacity_nm / 1e3:>10.1f} kNm {j.max_capacity_nm / 1e3:>10.1f} kNm"
+              f" {100 * j.infeasible_fraction:>10.1f}% {100 * j.gravity_infeasible_fraction:>9.1f}%")
+    print(f"feasible: {str(report.feasible).lower()}")
+    if args.json:
+        write_json(args.json, report.as_dict())
+    return 0
+
+
+def _check_output_file(path) -> None:
+    """Fail early, before any work, if ``path`` cannot be written."""
+    import os
+    from pathlib import Path
+
+    folder = Path(path).parent if str(Path(path).parent) else Path(".")
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise HdfrmsError(f"cannot write {path}: folder {folder} does not exist or is not writable")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hdfrms",
@@ -96,6 +131,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--xml", required=True, help="where to write the MJCF file")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=cmd_model)
+
+    p = sub.add_parser("feasibility", help="actuator demand against capacity along a trajectory")
+    _preset_arg(p)
+    p.add_argument("--payload", default="600", help="payload mass in kg (default 600)")
+    p.add_argument("--json", help="also write the report as JSON to this file")
+    p.set_defaults(func=cmd_feasibility)
     return parser
 
 

@@ -109,7 +109,7 @@ class Cylinder:
     leakage_coeff_m3_pa_s: float = _q(NONNEGATIVE, "m^3/(Pa s)", "C_tm (piston leak, physical)")
     total_volume_m3: float = _q(POSITIVE, "m^3", "V_t of the load-pressure model (H6)")
     dead_volume_m3: float = _q(POSITIVE, "m^3", "volume of each chamber at its end of stroke")
-    end_clearance_m: float = _q(NONNEGATIVE, "m", "extension beyond a + b")
+    extended_length_m: float = _q(POSITIVE, "m", "pin-to-pin length fully extended")
     viscous_friction_ns_m: float = _q(NONNEGATIVE, "N s/m", "viscous friction (physical)")
     coulomb_friction_n: float = _q(NONNEGATIVE, "N", "Coulomb friction (physical)")
     stribeck_friction_n: float = _q(NONNEGATIVE, "N", "static minus Coulomb (physical)")
@@ -234,11 +234,9 @@ def _cross_checks(source: str, p: Preset) -> None:
             f"preset {source}: [physical] cavitation_pressure_pa must not exceed [fluid] tank_pa"
         )
     for name, c in (("cylinder2", p.cylinder2), ("cylinder3", p.cylinder3)):
-        extended = c.mount_previous_m + c.mount_driven_m + c.end_clearance_m
-        if c.stroke_m >= extended:
+        if c.stroke_m >= c.extended_length_m:
             raise HdfrmsError(
-                f"preset {source}: [{name}] stroke_m must be shorter than the fully extended "
-                f"length mount_previous_m + mount_driven_m + end_clearance_m ({extended:g} m)"
+                f"preset {source}: [{name}] stroke_m must be shorter than extended_length_m"
             )
 
 

@@ -75,8 +75,8 @@ def structural_damping_time(preset: Preset) -> float:
 
 
 def cylinder_extended_length(cyl) -> float:
-    """Length of a fully extended cylinder: a + b + clearance."""
-    return cyl.mount_previous_m + cyl.mount_driven_m + cyl.end_clearance_m
+    """Pin-to-pin length of the fully extended cylinder (m)."""
+    return cyl.extended_length_m
 
 
 def _rod_inertia(mass: float, length: float, radius: float) -> str:

@@ -1,0 +1,127 @@
+"""Actuator demand against capacity along a trajectory (hazard H4).
+
+Demand: the joint torques of rigid-body inverse dynamics (MuJoCo's ``mj_inverse`` on the arm
+with link 3 straight), tau = M(theta) theta_dd + c(theta, theta_d) + g(theta), along the
+paper's desired trajectory; its gravity part alone is reported too.
+
+Capacity: the largest torque an actuator can give within its pressure limits,
+max(A1, A2) (P_s - P_t) |J(theta)| for a cylinder and D (P_s - P_t) for the motor (the
+definition PHYSICS.md H4 uses). An instant is infeasible where |demand| exceeds capacity.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from hdfrms_mj.params import Preset
+from hdfrms_mj.plant.actuators import C_MOUNT_A, C_MOUNT_B, C_OFFSET, ActuatorSet
+from hdfrms_mj.plant.geometry import moment_arm
+from hdfrms_mj.plant.model import build
+
+
+def paper_trajectory(t):
+    """theta_d(t), its rate and acceleration (paper section 5), each (n, 3)."""
+    t = np.asarray(t, float)
+    theta = np.stack([0.75 * np.cos(2 * t), 0.1 + 0.8 * np.sin(1.5 * t), 0.5 * np.cos(t)], -1)
+    rate = np.stack([-1.5 * np.sin(2 * t), 1.2 * np.cos(1.5 * t), -0.5 * np.sin(t)], -1)
+    acc = np.stack([-3.0 * np.cos(2 * t), -1.8 * np.sin(1.5 * t), -0.5 * np.cos(t)], -1)
+    return theta, rate, acc
+
+
+@dataclass(frozen=True)
+class JointFeasibility:
+    joint: int
+    max_demand_nm: float
+    max_gravity_nm: float
+    min_capacity_nm: float
+    max_capacity_nm: float
+    infeasible_fraction: float
+    gravity_infeasible_fraction: float  # gravity alone above capacity (H4's percentages)
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class FeasibilityReport:
+    preset: str
+    payload_kg: float
+    joints: tuple[JointFeasibility, ...]
+    t: np.ndarray
+    demand: np.ndarray
+    gravity: np.ndarray
+    capacity: np.ndarray
+
+    @property
+    def feasible(self) -> bool:
+        return all(j.infeasible_fraction == 0.0 for j in self.joints)
+
+    def as_dict(self) -> dict:
+        return {
+            "preset": self.preset,
+            "payload_kg": self.payload_kg,
+            "feasible": self.feasible,
+            "joints": [j.as_dict() for j in self.joints],
+        }
+
+
+def joint_capacity(actuators: ActuatorSet, theta: np.ndarray) -> np.ndarray:
+    """Largest torque (n, 3) each actuator can give at poses theta (n, 3)."""
+    per_arm = actuators.capacity_per_moment_arm()
+    cap = np.empty_like(theta)
+    cap[:, 0] = per_arm[0]
+    for j in (1, 2):
+        c = actuators.coef[j]
+        cap[:, j] = per_arm[j] * np.abs(moment_arm(theta[:, j], c[C_MOUNT_A], c[C_MOUNT_B],
+                                                   c[C_OFFSET]))
+    return cap
+
+
+def inverse_dynamics(preset: Preset, payload_kg: float, theta, rate, acc):
+    """(demand, gravity) joint torques (n, 3) with link 3 held straight."""
+    arm = build(preset, 1, payload_kg)
+    model = copy.deepcopy(arm.model)
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER  # continuous-time inverse
+    data = mujoco.MjData(model)
+    n = len(theta)
+    demand = np.empty((n, 3))
+    gravity = np.empty((n, 3))
+    jq, jd = arm.joint_qpos, arm.joint_dof
+    for i in range(n):
+        data.qpos[:] = 0
+        data.qvel[:] = 0
+        data.qacc[:] = 0
+        data.qpos[jq] = theta[i]
+        mujoco.mj_forward(model, data)
+        gravity[i] = data.qfrc_bias[jd]
+        data.qvel[jd] = rate[i]
+        data.qacc[jd] = acc[i]
+        mujoco.mj_inverse(model, data)
+        demand[i] = data.qfrc_inverse[jd]
+    return demand, gravity
+
+
+def feasibility(preset: Preset, payload_kg: float, duration_s: float = 10.0,
+                dt_s: float = 1e-3) -> FeasibilityReport:
+    """Demand against capacity along the paper's trajectory."""
+    t = np.arange(0.0, duration_s + 0.5 * dt_s, dt_s)
+    theta, rate, acc = paper_trajectory(t)
+    demand, gravity = inverse_dynamics(preset, payload_kg, theta, rate, acc)
+    capacity = joint_capacity(ActuatorSet.from_preset(preset), theta)
+    joints = tuple(
+        JointFeasibility(
+            joint=j + 1,
+            max_demand_nm=float(np.max(np.abs(demand[:, j]))),
+            max_gravity_nm=float(np.max(np.abs(gravity[:, j]))),
+            min_capacity_nm=float(np.min(capacity[:, j])),
+            max_capacity_nm=float(np.max(capacity[:, j])),
+            infeasible_fraction=float(np.mean(np.abs(demand[:, j]) > capacity[:, j])),
+            gravity_infeasible_fraction=float(np.mean(np.abs(gravity[:, j]) > capacity[:, j])),
+        )
+        for j in range(3)
+    )
+    return FeasibilityReport(preset.name, float(payload_kg), joints, t, demand, gravity, capacity)

@@ -1,0 +1,101 @@
+"""Paper fidelity: the load-pressure model of the valve-controlled cylinders and motor.
+
+Paper eqs. 11-17 with signs restored (PHYSICS.md section 2), written for the actuator force
+F = A_p P_L (hazard H2) so that the state is continuous across the asymmetric-area switch and
+J -> 0 is harmless:
+
+    dF/dt = c [A_p K_q K_i I - (K_c + C_tm) F - A_p^2 dy/dt],   c = 4 beta_e / V_t,
+    A_p = A1 if I >= 0 else A2,   tau = J F,   P_L = F / A_p,
+
+with dy/dt = J dtheta/dt; the motor is the same with A_p = D and J = 1 (tau = D P_L).
+K_q is constant at its P_L = 0 value (the printed sqrt(P_s - P_L) is not real once
+P_L > P_s, H4); there is no pressure limit.
+
+Time stepping (H2b). The oil column of the motor reaches omega dt = 6.6 at dt = 0.1 ms, so
+the pressure-velocity coupling cannot be explicit. Over a step, with I and A_p held, the
+exact solution of the leakage term and an implicit (end-of-step) velocity give
+
+    F+ = e F + phi c A_p K_q K_i I - phi c A_p^2 ydot+,   e = exp(-a h), phi = (1 - e) / a,
+
+a = c (K_c + C_tm). This is affine in the end-of-step velocity: F+ = F* - d ydot+. The plugin
+hands F* to MuJoCo as the actuator force and J^2 d as joint damping, which MuJoCo's
+``discrete`` integrator treats implicitly; so the coupled pressure-joint update is one
+implicit (backward-Euler-type) step, stable for any oil stiffness, and exact for the pressure
+when the joint is held still (the closed-form first-order response).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from hdfrms_mj.plant.actuators import (
+    C_AREA1,
+    C_AREA2,
+    C_DIRECT,
+    C_KCT,
+    C_KQKI,
+    C_MOUNT_A,
+    C_MOUNT_B,
+    C_OFFSET,
+    C_STIFF,
+)
+from hdfrms_mj.plant.geometry import length_and_arm
+
+
+@njit(cache=True)
+def piston_area(coef, j: int, current: float) -> float:
+    """A_p: A1 for I >= 0, A2 otherwise (the paper's switch)."""
+    return coef[j, C_AREA1] if current >= 0.0 else coef[j, C_AREA2]
+
+
+@njit(cache=True)
+def predict(force, theta, current, coef, h, out_force, out_damping, out_arm):
+    """F* and d per actuator for the coming step (F+ = F* - d ydot+), and J.
+
+    Shapes: force, theta, current, outputs (B, 3); coef (3, NCOEF).
+    """
+    nb = force.shape[0]
+    for b in range(nb):
+        for j in range(3):
+            i = current[b, j]
+            ap = piston_area(coef, j, i)
+            c = coef[j, C_STIFF]
+            a = c * coef[j, C_KCT]
+            if a > 0.0:
+                e = np.exp(-a * h)
+                phi = -np.expm1(-a * h) / a
+            else:
+                e = 1.0
+                phi = h
+            _, arm = length_and_arm(theta[b, j], coef[j, C_MOUNT_A], coef[j, C_MOUNT_B],
+                                    coef[j, C_OFFSET], coef[j, C_DIRECT])
+            out_force[b, j] = e * force[b, j] + phi * c * ap * coef[j, C_KQKI] * i
+            out_damping[b, j] = phi * c * ap * ap
+            out_arm[b, j] = arm
+
+
+@njit(cache=True)
+def commit(predicted_force, damping, arm, theta_dot_new, force):
+    """F+ = F* - d J dtheta+ (the force MuJoCo applied over the step); written to force."""
+    nb = force.shape[0]
+    for b in range(nb):
+        for j in range(3):
+            force[b, j] = predicted_force[b, j] - damping[b, j] * arm[b, j] * theta_dot_new[b, j]
+
+
+@njit(cache=True)
+def load_pressure(force, current, coef, out):
+    """P_L = F / A_p."""
+    for b in range(force.shape[0]):
+        for j in range(3):
+            out[b, j] = force[b, j] / piston_area(coef, j, current[b, j])
+
+
+def closed_form_force(force0, current, coef_row, t, ydot=0.0):
+    """Exact F(t) with I, A_p and dy/dt constant: the first-order response (for tests)."""
+    ap = coef_row[C_AREA1] if current >= 0 else coef_row[C_AREA2]
+    c = coef_row[C_STIFF]
+    a = c * coef_row[C_KCT]
+    steady = (ap * coef_row[C_KQKI] * current - ap * ap * ydot) / coef_row[C_KCT]
+    return steady + (force0 - steady) * np.exp(-a * np.asarray(t))

@@ -1,0 +1,266 @@
+"""Physical fidelity: two chamber pressures per actuator, orifice flows, limits, friction.
+
+For each actuator (PHYSICS.md section 2, "Physical fidelity"; peers: Chrono's
+ChHydraulicActuator, Hopsan's HydraulicCylinderC and Hydraulic43Valve):
+
+    V1 = V0 + A1 (y - y_min),   V2 = V0 + A2 (y_max - y)          (never zero: V0 > 0)
+    dV1/dt + V1 dp1/dt / beta = Q1 - Q_leak - Q_relief1 + Q_makeup1
+    dV2/dt + V2 dp2/dt / beta = Q2 + Q_leak - Q_relief2 + Q_makeup2
+    F = A1 p1 - A2 p2 - F_friction(dy/dt),   tau = J F
+
+A critically centred 4/3 valve with spool travel x_v = K_i I: for x_v >= 0 supply feeds
+chamber 1 and chamber 2 drains to tank; for x_v < 0 the reverse:
+
+    Q = K_v x_v r(dp),   K_v = C_d w sqrt(2 / rho),   r(dp) = dp / (dp^2 + p_lam^2)^(1/4)
+
+r is the turbulent sqrt law for |dp| >> p_lam and laminar (linear, finite slope) near dp = 0,
+where the pure square root has an infinite slope. Internal leakage Q_leak = C_tm (p1 - p2).
+Pressures stay within [p_cavitation, p_relief]: ideal relief and anti-cavitation valves,
+whose flows Q_relief, Q_makeup are whatever keeps the pressure at its bound (recorded, so
+the volume balance closes). Friction: F_f = b v + (F_c + F_s exp(-(v/v_s)^2)) tanh(v/v_eps).
+End-of-stroke stops are MuJoCo tendon limits (see the model). The motor is the same with
+A1 = A2 = D, y = theta1, constant port volumes.
+
+Time stepping. The pressure equations are stiff (oil columns up to 1e4 rad/s, orifice
+conductance near dp = 0). Each step is implicit Euler in the pressures and the joint rate:
+
+1. ``predict`` linearises the chamber equations at the start of the step and solves the
+   2x2 linear system for the end-of-step pressures as an affine function of the end-of-step
+   rod speed; the force is then F+ = F* - d ydot+, and F*, J^2 d go to MuJoCo (actuator
+   force, implicit joint damping), as in paper fidelity.
+2. ``commit`` takes the cylinder length MuJoCo reached and solves the nonlinear implicit
+   equations above (Newton, to 1e-10 relative) for the end-of-step pressures, with
+   dV = V(y+) - V(y) and V = V(y+): the discrete volume balance holds to solver precision.
+   A chamber that leaves [p_cav, p_relief] is held at its bound and the other re-solved.
+
+The force MuJoCo applied over the step is the linearised prediction; the pressures carried to
+the next step are the exact implicit solution. The difference is second order in the step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from hdfrms_mj.plant.actuators import (
+    C_AREA1,
+    C_AREA2,
+    C_COUL,
+    C_DIRECT,
+    C_KI,
+    C_KV,
+    C_LEAK,
+    C_MOUNT_A,
+    C_MOUNT_B,
+    C_OFFSET,
+    C_STRIB,
+    C_V0,
+    C_VISC,
+    C_VOL_AREA1,
+    C_VOL_AREA2,
+    C_YMAX,
+    C_YMIN,
+    F_BETA,
+    F_CAVITATION,
+    F_CAVITATION_ON,
+    F_FRICTION_ON,
+    F_LAMINAR,
+    F_LEAKAGE_ON,
+    F_RELIEF,
+    F_RELIEF_ON,
+    F_SMOOTH_V,
+    F_STRIBECK_V,
+    F_SUPPLY,
+    F_TANK,
+)
+from hdfrms_mj.plant.geometry import length_and_arm
+
+NEWTON_TOL_PA = 1e-4
+NEWTON_ITERS = 30
+
+
+@njit(cache=True)
+def _root(dp: float, plam: float):
+    """r(dp) and dr/d(dp) of the regularised orifice law."""
+    s = dp * dp + plam * plam
+    q = s**-0.25
+    return dp * q, (0.5 * dp * dp + plam * plam) * s**-1.25
+
+
+@njit(cache=True)
+def port_flows(p1: float, p2: float, current: float, coef_row, fluid):
+    """(Q1, dQ1/dp1, Q2, dQ2/dp2): valve flows into chambers 1 and 2."""
+    x = coef_row[C_KI] * current
+    kv = coef_row[C_KV]
+    ps, pt, plam = fluid[F_SUPPLY], fluid[F_TANK], fluid[F_LAMINAR]
+    if x >= 0.0:
+        r1, d1 = _root(ps - p1, plam)
+        r2, d2 = _root(p2 - pt, plam)
+        return kv * x * r1, -kv * x * d1, -kv * x * r2, -kv * x * d2
+    r1, d1 = _root(p1 - pt, plam)
+    r2, d2 = _root(ps - p2, plam)
+    return kv * x * r1, kv * x * d1, -kv * x * r2, kv * x * d2
+
+
+@njit(cache=True)
+def friction(v: float, coef_row, fluid):
+    """(F_f, dF_f/dv) of viscous + Coulomb/Stribeck friction, zero when switched off."""
+    if fluid[F_FRICTION_ON] < 0.5:
+        return 0.0, 0.0
+    vs, eps = fluid[F_STRIBECK_V], fluid[F_SMOOTH_V]
+    b, fc, fs = coef_row[C_VISC], coef_row[C_COUL], coef_row[C_STRIB]
+    ex = np.exp(-(v / vs) ** 2)
+    th = np.tanh(v / eps)
+    level = fc + fs * ex
+    force = b * v + level * th
+    slope = b + level * (1.0 - th * th) / eps - fs * ex * 2.0 * v / (vs * vs) * th
+    return force, slope
+
+
+@njit(cache=True)
+def volumes(y: float, coef_row):
+    """(V1, V2) at cylinder length y (constant port volumes for the motor)."""
+    v1 = coef_row[C_V0] + coef_row[C_VOL_AREA1] * (y - coef_row[C_YMIN])
+    v2 = coef_row[C_V0] + coef_row[C_VOL_AREA2] * (coef_row[C_YMAX] - y)
+    return v1, v2
+
+
+@njit(cache=True)
+def predict(pressure, theta, theta_dot, current, coef, fluid, h,
+            out_force, out_damping, out_arm, out_length):
+    """F*, d (F+ = F* - d ydot+), J and y for the coming step. pressure: (B, 3, 2)."""
+    beta = fluid[F_BETA]
+    leak_on = fluid[F_LEAKAGE_ON]
+    for b in range(pressure.shape[0]):
+        for j in range(3):
+            row = coef[j]
+            y, arm = length_and_arm(theta[b, j], row[C_MOUNT_A], row[C_MOUNT_B],
+                                    row[C_OFFSET], row[C_DIRECT])
+            p1, p2 = pressure[b, j, 0], pressure[b, j, 1]
+            q1, dq1, q2, dq2 = port_flows(p1, p2, current[b, j], row, fluid)
+            lk = row[C_LEAK] * leak_on
+            ql = lk * (p1 - p2)
+            v1, v2 = volumes(y, row)
+            a1, a2 = row[C_AREA1], row[C_AREA2]
+            # [[g1 - dq1 + lk, -lk], [-lk, g2 - dq2 + lk]] delta = r0 + s ydot
+            m11 = v1 / (beta * h) - dq1 + lk
+            m22 = v2 / (beta * h) - dq2 + lk
+            m12 = -lk
+            det = m11 * m22 - m12 * m12
+            r01, r02 = q1 - ql, q2 + ql
+            s1, s2 = -a1, a2
+            u1 = (m22 * r01 - m12 * r02) / det
+            u2 = (m11 * r02 - m12 * r01) / det
+            w1 = (m22 * s1 - m12 * s2) / det
+            w2 = (m11 * s2 - m12 * s1) / det
+            # a chamber predicted beyond a valve setting is held there
+            lo = fluid[F_CAVITATION] if fluid[F_CAVITATION_ON] > 0.5 else -1e300
+            hi = fluid[F_RELIEF] if fluid[F_RELIEF_ON] > 0.5 else 1e300
+            if p1 + u1 > hi or p1 + u1 < lo:
+                u1 = min(max(p1 + u1, lo), hi) - p1
+                w1 = 0.0
+            if p2 + u2 > hi or p2 + u2 < lo:
+                u2 = min(max(p2 + u2, lo), hi) - p2
+                w2 = 0.0
+            v = arm * theta_dot[b, j]
+            ff, dff = friction(v, row, fluid)
+            dpos = max(dff, 0.0)
+            out_force[b, j] = a1 * (p1 + u1) - a2 * (p2 + u2) - (ff - dpos * v)
+            out_damping[b, j] = -(a1 * w1 - a2 * w2) + dpos
+            out_arm[b, j] = arm
+            out_length[b, j] = y
+
+
+@njit(cache=True)
+def _chamber_residual(k: int, p, p_old, v_new, v_old, current, row, fluid, h, lk):
+    """Residual and slope of one chamber's discrete volume balance (m^3 over the step)."""
+    q1, dq1, q2, dq2 = port_flows(p[0], p[1], current, row, fluid)
+    ql = lk * (p[0] - p[1])
+    beta = fluid[F_BETA]
+    if k == 0:
+        res = (v_new - v_old) + v_new * (p[0] - p_old) / beta - h * (q1 - ql)
+        return res, v_new / beta - h * dq1 + h * lk
+    res = (v_new - v_old) + v_new * (p[1] - p_old) / beta - h * (q2 + ql)
+    return res, v_new / beta - h * dq2 + h * lk
+
+
+@njit(cache=True)
+def commit(pressure, length_old, theta_new, current, coef, fluid, h,
+           out_relief_flow, out_length):
+    """Solve the implicit chamber equations for the end-of-step pressures (in place).
+
+    out_relief_flow (B, 3, 2): net flow out of each chamber through its relief (positive)
+    or in through its anti-cavitation valve (negative) over the step, in m^3/s.
+    """
+    beta = fluid[F_BETA]
+    lo = fluid[F_CAVITATION] if fluid[F_CAVITATION_ON] > 0.5 else -1e300
+    hi = fluid[F_RELIEF] if fluid[F_RELIEF_ON] > 0.5 else 1e300
+    p = np.empty(2)
+    fixed = np.zeros(2, dtype=np.bool_)
+    for b in range(pressure.shape[0]):
+        for j in range(3):
+            row = coef[j]
+            lk = row[C_LEAK] * fluid[F_LEAKAGE_ON]
+            y_new, _ = length_and_arm(theta_new[b, j], row[C_MOUNT_A], row[C_MOUNT_B],
+                                      row[C_OFFSET], row[C_DIRECT])
+            v1o, v2o = volumes(length_old[b, j], row)
+            v1n, v2n = volumes(y_new, row)
+            p_old0, p_old1 = pressure[b, j, 0], pressure[b, j, 1]
+            p[0], p[1] = p_old0, p_old1
+            fixed[0] = False
+            fixed[1] = False
+            cur = current[b, j]
+            for _attempt in range(3):
+                for _ in range(NEWTON_ITERS):
+                    r0, g0 = _chamber_residual(0, p, p_old0, v1n, v1o, cur, row, fluid, h, lk)
+                    r1, g1 = _chamber_residual(1, p, p_old1, v2n, v2o, cur, row, fluid, h, lk)
+                    # coupling through leakage: d r0 / d p1 = +h lk, d r1 / d p0 = +h lk
+                    c01 = h * lk
+                    if fixed[0] and fixed[1]:
+                        break
+                    if fixed[0]:
+                        d1 = -r1 / g1
+                        d0 = 0.0
+                    elif fixed[1]:
+                        d0 = -r0 / g0
+                        d1 = 0.0
+                    else:
+                        det = g0 * g1 - c01 * c01
+                        d0 = (-r0 * g1 + c01 * r1) / det
+                        d1 = (-r1 * g0 + c01 * r0) / det
+                    p[0] += d0
+                    p[1] += d1
+                    if abs(d0) + abs(d1) < NEWTON_TOL_PA * (1.0 + 1e-9 * (abs(p[0]) + abs(p[1]))):
+                        break
+                changed = False
+                for k in range(2):
+                    if not fixed[k] and (p[k] > hi or p[k] < lo):
+                        p[k] = hi if p[k] > hi else lo
+                        fixed[k] = True
+                        changed = True
+                if not changed:
+                    break
+            # flows through the bounding valves close each chamber's balance
+            for k in range(2):
+                if fixed[k]:
+                    r, _ = _chamber_residual(k, p, p_old0 if k == 0 else p_old1,
+                                             v1n if k == 0 else v2n, v1o if k == 0 else v2o,
+                                             cur, row, fluid, h, lk)
+                    out_relief_flow[b, j, k] = -r / h
+                else:
+                    out_relief_flow[b, j, k] = 0.0
+            pressure[b, j, 0] = p[0]
+            pressure[b, j, 1] = p[1]
+            out_length[b, j] = y_new
+
+
+@njit(cache=True)
+def chamber_flows(pressure, current, coef, fluid, out):
+    """Valve and leakage flows (B, 3, 3): Q1, Q2, Q_leak, for logs and balance checks."""
+    for b in range(pressure.shape[0]):
+        for j in range(3):
+            p1, p2 = pressure[b, j, 0], pressure[b, j, 1]
+            q1, _, q2, _ = port_flows(p1, p2, current[b, j], coef[j], fluid)
+            out[b, j, 0] = q1
+            out[b, j, 1] = q2
+            out[b, j, 2] = coef[j, C_LEAK] * fluid[F_LEAKAGE_ON] * (p1 - p2)

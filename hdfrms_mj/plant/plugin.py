@@ -1,0 +1,210 @@
+"""The hydraulic actuator plugin: advances the valve-cylinder states every MuJoCo step.
+
+Per step of every simulation in a batch (state arrays have a leading batch axis B):
+
+1. ``before_step`` reads theta and dtheta/dt of the three joints, runs the fidelity's
+   ``predict`` kernel, and writes the affine end-of-step force F+ = F* - d ydot+ into MuJoCo:
+   F* as the actuator's force (ctrl; MuJoCo multiplies by the tendon moment J) and J^2 d as
+   the joint's damping, which the ``discrete`` integrator treats implicitly.
+2. ``mj_step`` (the caller's).
+3. ``after_step`` reads the new joint state and runs ``commit``: the exact implicit update of
+   the hydraulic state for the motion MuJoCo produced.
+
+The joints theta1..3 carry no other damping, so overwriting their ``dof_damping`` is safe;
+each simulation in a batch has its own MjModel for this reason.
+
+Readings a controller may use (what pressure transducers give): :attr:`load_pressure` (B, 3)
+in both fidelities, :attr:`chamber_pressure` (B, 3, 2) in physical fidelity.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hdfrms_mj.errors import DivergenceError, HdfrmsError
+from hdfrms_mj.plant import hydraulics_paper, hydraulics_physical
+from hdfrms_mj.plant.actuators import (
+    C_AREA1,
+    C_AREA2,
+    C_KCT,
+    C_KI,
+    C_KQKI,
+    C_KV,
+    C_LEAK,
+    C_MOUNT_A,
+    C_MOUNT_B,
+    C_OFFSET,
+    F_LAMINAR,
+    F_LEAKAGE_ON,
+    F_SUPPLY,
+    F_TANK,
+    ActuatorSet,
+)
+from hdfrms_mj.plant.geometry import cylinder_length, moment_arm
+
+PAPER = "paper"
+PHYSICAL = "physical"
+FIDELITIES = (PAPER, PHYSICAL)
+
+
+class HydraulicPlugin:
+    """Hydraulic state and its coupling to B MuJoCo simulations of the arm."""
+
+    def __init__(self, actuators: ActuatorSet, fidelity: str, batch: int, timestep: float,
+                 joint_qpos: np.ndarray, joint_dof: np.ndarray):
+        if fidelity not in FIDELITIES:
+            raise HdfrmsError(f"fidelity '{fidelity}' must be one of {', '.join(FIDELITIES)}")
+        self.actuators = actuators
+        self.fidelity = fidelity
+        self.batch = batch
+        self.h = float(timestep)
+        q0, d0 = int(joint_qpos[0]), int(joint_dof[0])
+        if list(joint_qpos) != [q0, q0 + 1, q0 + 2] or list(joint_dof) != [d0, d0 + 1, d0 + 2]:
+            raise ValueError("theta1..3 must have consecutive qpos and dof addresses")
+        self._q = slice(q0, q0 + 3)
+        self._d = slice(d0, d0 + 3)
+        shape = (batch, 3)
+        self.current = np.zeros(shape)
+        self.theta = np.zeros(shape)
+        self.theta_dot = np.zeros(shape)
+        self.force = np.zeros(shape)  # paper fidelity state: F = A_p P_L (N or N m)
+        self.pressure = np.zeros((batch, 3, 2))  # physical fidelity state (Pa)
+        self.relief_flow = np.zeros((batch, 3, 2))
+        self.predicted_force = np.zeros(shape)
+        self.damping = np.zeros(shape)
+        self.arm = np.zeros(shape)
+        self.length = np.zeros(shape)
+        self.length_new = np.zeros(shape)
+        self.torque = np.zeros(shape)  # joint torque applied over the last step (N m)
+        self._lp = np.zeros(shape)
+
+    # ---- state ------------------------------------------------------------------------
+    def set_equilibrium(self, torque: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """Hydraulic state that gives ``torque`` (B, 3) at rest at ``theta``; returns the
+        holding currents (B, 3). Physical fidelity: p1 + p2 = P_s + P_t (the symmetric
+        valve at rest) and A1 p1 - A2 p2 = tau / J; the current makes up the leakage."""
+        torque = np.asarray(torque, float).reshape(self.batch, 3)
+        theta = np.asarray(theta, float).reshape(self.batch, 3)
+        coef, fluid = self.actuators.coef, self.actuators.fluid
+        arm = np.ones((self.batch, 3))
+        for j in (1, 2):
+            c = coef[j]
+            arm[:, j] = moment_arm(theta[:, j], c[C_MOUNT_A], c[C_MOUNT_B], c[C_OFFSET])
+        if np.any(np.abs(arm) < 1e-9):
+            raise HdfrmsError("the initial pose puts a cylinder at J = 0: no force can hold it")
+        force = torque / arm
+        current = np.zeros_like(force)
+        if self.fidelity == PAPER:
+            self.force[:] = force
+            area = np.where(force >= 0, coef[:, C_AREA1], coef[:, C_AREA2])
+            current[:] = coef[:, C_KCT] * force / (area * coef[:, C_KQKI])
+        else:
+            ps, pt = fluid[F_SUPPLY], fluid[F_TANK]
+            a1, a2 = coef[:, C_AREA1], coef[:, C_AREA2]
+            p1 = (force + a2 * (ps + pt)) / (a1 + a2)
+            p2 = ps + pt - p1
+            self.pressure[:, :, 0] = p1
+            self.pressure[:, :, 1] = p2
+            lk = coef[:, C_LEAK] * fluid[F_LEAKAGE_ON]
+            plam = fluid[F_LAMINAR]
+            dp = np.where(p1 >= p2, ps - p1, p1 - pt)
+            root = dp / (dp * dp + plam * plam) ** 0.25
+            with np.errstate(divide="ignore", invalid="ignore"):
+                x = np.where(np.abs(root) > 0, lk * (p1 - p2) / (coef[:, C_KV] * root), 0.0)
+            current[:] = x / coef[:, C_KI]
+        self.theta[:] = theta
+        self.current[:] = current
+        self._update_lengths(theta)
+        self.torque[:] = torque
+        return current
+
+    def holdable(self) -> np.ndarray:
+        """(B, 3) bool: the equilibrium pressures lie between tank and supply (physical)."""
+        if self.fidelity == PAPER:
+            return np.ones((self.batch, 3), bool)
+        fluid = self.actuators.fluid
+        p = self.pressure
+        return np.all((p >= fluid[F_TANK] - 1e-6) & (p <= fluid[F_SUPPLY] + 1e-6), axis=2)
+
+    def _update_lengths(self, theta):
+        coef = self.actuators.coef
+        self.length[:, 0] = theta[:, 0]
+        for j in (1, 2):
+            c = coef[j]
+            self.length[:, j] = cylinder_length(theta[:, j], c[C_MOUNT_A], c[C_MOUNT_B],
+                                                c[C_OFFSET])
+
+    # ---- the step -----------------------------------------------------------------------
+    def before_step(self, models, datas, current: np.ndarray) -> None:
+        """Compute this step's actuator forces and implicit damping and write them."""
+        self.current[:] = current
+        q, d = self._q, self._d
+        for b in range(self.batch):
+            self.theta[b] = datas[b].qpos[q]
+            self.theta_dot[b] = datas[b].qvel[d]
+        coef = self.actuators.coef
+        if self.fidelity == PAPER:
+            hydraulics_paper.predict(self.force, self.theta, self.current, coef, self.h,
+                                     self.predicted_force, self.damping, self.arm)
+        else:
+            hydraulics_physical.predict(self.pressure, self.theta, self.theta_dot, self.current,
+                                        coef, self.actuators.fluid, self.h,
+                                        self.predicted_force, self.damping, self.arm,
+                                        self.length)
+        for b in range(self.batch):
+            datas[b].ctrl[:] = self.predicted_force[b]
+            models[b].dof_damping[d] = self.arm[b] * self.arm[b] * self.damping[b]
+
+    def after_step(self, datas) -> None:
+        """Advance the hydraulic state to the end of the step MuJoCo just took."""
+        q, d = self._q, self._d
+        for b in range(self.batch):
+            self.theta[b] = datas[b].qpos[q]
+            self.theta_dot[b] = datas[b].qvel[d]
+        applied = self.predicted_force - self.damping * self.arm * self.theta_dot
+        np.multiply(self.arm, applied, out=self.torque)
+        if self.fidelity == PAPER:
+            hydraulics_paper.commit(self.predicted_force, self.damping, self.arm,
+                                    self.theta_dot, self.force)
+        else:
+            hydraulics_physical.commit(self.pressure, self.length, self.theta, self.current,
+                                       self.actuators.coef, self.actuators.fluid, self.h,
+                                       self.relief_flow, self.length_new)
+            self.length[:] = self.length_new
+
+    def check(self, time_s: float) -> None:
+        """Raise DivergenceError if the hydraulic state is not finite."""
+        state = self.force if self.fidelity == PAPER else self.pressure
+        if not math.isfinite(float(state.sum())):
+            bad = np.argwhere(~np.isfinite(state.reshape(self.batch, -1)))[0]
+            raise DivergenceError(
+                f"hydraulic state not finite at t = {time_s:.4f} s "
+                f"(simulation {bad[0]}, actuator {['motor', 'cylinder2', 'cylinder3'][bad[1] % 3]})"
+            )
+
+    # ---- readings -------------------------------------------------------------------------
+    @property
+    def load_pressure(self) -> np.ndarray:
+        """P_L (B, 3) in Pa: F / A_p in paper fidelity, p1 - p2 in physical fidelity (what a
+        differential pressure transducer across the actuator reads)."""
+        if self.fidelity == PAPER:
+            hydraulics_paper.load_pressure(self.force, self.current, self.actuators.coef,
+                                           self._lp)
+        else:
+            np.subtract(self.pressure[:, :, 0], self.pressure[:, :, 1], out=self._lp)
+        return self._lp
+
+    @property
+    def chamber_pressure(self) -> np.ndarray:
+        """(B, 3, 2) chamber pressures in Pa (physical fidelity; zeros in paper fidelity)."""
+        return self.pressure
+
+    @property
+    def actuator_force(self) -> np.ndarray:
+        """Hydraulic force (N, or N m for the motor) of the current state."""
+        if self.fidelity == PAPER:
+            return self.force
+        coef = self.actuators.coef
+        return coef[:, C_AREA1] * self.pressure[:, :, 0] - coef[:, C_AREA2] * self.pressure[:, :, 1]
