@@ -100,7 +100,8 @@ def cmd_feasibility(args) -> int:
     for j in report.joints:
         print(f"{j.joint:>5} {j.max_demand_nm / 1e3:>9.1f} kNm {j.max_gravity_nm / 1e3:>9.1f} kNm"
               f" {j.min_capacity_nm / 1e3:>10.1f} kNm {j.max_capacity_nm / 1e3:>10.1f} kNm"
-              f" {100 * j.infeasible_fraction:>10.1f}% {100 * j.gravity_infeasible_fraction:>9.1f}%")
+              f" {100 * j.infeasible_fraction:>10.1f}%"
+              f" {100 * j.gravity_infeasible_fraction:>9.1f}%")
     print(f"feasible: {str(report.feasible).lower()}")
     if args.json:
         write_json(args.json, report.as_dict())

@@ -119,10 +119,15 @@ def friction(v: float, coef_row, fluid):
 
 @njit(cache=True)
 def volumes(y: float, coef_row):
-    """(V1, V2) at cylinder length y (constant port volumes for the motor)."""
-    v1 = coef_row[C_V0] + coef_row[C_VOL_AREA1] * (y - coef_row[C_YMIN])
-    v2 = coef_row[C_V0] + coef_row[C_VOL_AREA2] * (coef_row[C_YMAX] - y)
-    return v1, v2
+    """(V1, V2) at cylinder length y (constant port volumes for the motor).
+
+    A rod pressed past its end stop (the stop is a stiff but not rigid MuJoCo limit) does not
+    shrink a chamber below half its dead volume.
+    """
+    v0 = coef_row[C_V0]
+    v1 = v0 + coef_row[C_VOL_AREA1] * (y - coef_row[C_YMIN])
+    v2 = v0 + coef_row[C_VOL_AREA2] * (coef_row[C_YMAX] - y)
+    return max(v1, 0.5 * v0), max(v2, 0.5 * v0)
 
 
 @njit(cache=True)
@@ -185,6 +190,51 @@ def _chamber_residual(k: int, p, p_old, v_new, v_old, current, row, fluid, h, lk
 
 
 @njit(cache=True)
+def _newton(p, fixed, p_old0, p_old1, v1n, v1o, v2n, v2o, cur, row, fluid, h, lk):
+    """Damped Newton on the two chamber balances (chambers in ``fixed`` held), in place.
+
+    The orifice law is square-root-like away from dp = 0, where a full Newton step can
+    overshoot into a 2-cycle; steps are halved until the residual, scaled to pressure by the
+    fixed factor beta / V, drops.
+    """
+    c01 = h * lk
+    beta = fluid[F_BETA]
+    w0, w1 = beta / v1n, beta / v2n
+
+    def norm(r0, g0, r1, g1):
+        return (0.0 if fixed[0] else abs(r0 * w0)) + (0.0 if fixed[1] else abs(r1 * w1))
+
+    r0, g0 = _chamber_residual(0, p, p_old0, v1n, v1o, cur, row, fluid, h, lk)
+    r1, g1 = _chamber_residual(1, p, p_old1, v2n, v2o, cur, row, fluid, h, lk)
+    current_norm = norm(r0, g0, r1, g1)
+    trial = np.empty(2)
+    for _ in range(NEWTON_ITERS):
+        if current_norm < NEWTON_TOL_PA or (fixed[0] and fixed[1]):
+            return
+        if fixed[0]:
+            d0, d1 = 0.0, -r1 / g1
+        elif fixed[1]:
+            d0, d1 = -r0 / g0, 0.0
+        else:
+            det = g0 * g1 - c01 * c01
+            d0 = (-r0 * g1 + c01 * r1) / det
+            d1 = (-r1 * g0 + c01 * r0) / det
+        step = 1.0
+        for _halving in range(40):
+            trial[0] = p[0] + step * d0
+            trial[1] = p[1] + step * d1
+            t0, s0 = _chamber_residual(0, trial, p_old0, v1n, v1o, cur, row, fluid, h, lk)
+            t1, s1 = _chamber_residual(1, trial, p_old1, v2n, v2o, cur, row, fluid, h, lk)
+            trial_norm = norm(t0, s0, t1, s1)
+            if trial_norm < current_norm:
+                break
+            step *= 0.5
+        p[0], p[1] = trial[0], trial[1]
+        r0, g0, r1, g1 = t0, s0, t1, s1
+        current_norm = trial_norm
+
+
+@njit(cache=True)
 def commit(pressure, length_old, theta_new, current, coef, fluid, h,
            out_relief_flow, out_length):
     """Solve the implicit chamber equations for the end-of-step pressures (in place).
@@ -192,7 +242,6 @@ def commit(pressure, length_old, theta_new, current, coef, fluid, h,
     out_relief_flow (B, 3, 2): net flow out of each chamber through its relief (positive)
     or in through its anti-cavitation valve (negative) over the step, in m^3/s.
     """
-    beta = fluid[F_BETA]
     lo = fluid[F_CAVITATION] if fluid[F_CAVITATION_ON] > 0.5 else -1e300
     hi = fluid[F_RELIEF] if fluid[F_RELIEF_ON] > 0.5 else 1e300
     p = np.empty(2)
@@ -211,27 +260,7 @@ def commit(pressure, length_old, theta_new, current, coef, fluid, h,
             fixed[1] = False
             cur = current[b, j]
             for _attempt in range(3):
-                for _ in range(NEWTON_ITERS):
-                    r0, g0 = _chamber_residual(0, p, p_old0, v1n, v1o, cur, row, fluid, h, lk)
-                    r1, g1 = _chamber_residual(1, p, p_old1, v2n, v2o, cur, row, fluid, h, lk)
-                    # coupling through leakage: d r0 / d p1 = +h lk, d r1 / d p0 = +h lk
-                    c01 = h * lk
-                    if fixed[0] and fixed[1]:
-                        break
-                    if fixed[0]:
-                        d1 = -r1 / g1
-                        d0 = 0.0
-                    elif fixed[1]:
-                        d0 = -r0 / g0
-                        d1 = 0.0
-                    else:
-                        det = g0 * g1 - c01 * c01
-                        d0 = (-r0 * g1 + c01 * r1) / det
-                        d1 = (-r1 * g0 + c01 * r0) / det
-                    p[0] += d0
-                    p[1] += d1
-                    if abs(d0) + abs(d1) < NEWTON_TOL_PA * (1.0 + 1e-9 * (abs(p[0]) + abs(p[1]))):
-                        break
+                _newton(p, fixed, p_old0, p_old1, v1n, v1o, v2n, v2o, cur, row, fluid, h, lk)
                 changed = False
                 for k in range(2):
                     if not fixed[k] and (p[k] > hi or p[k] < lo):

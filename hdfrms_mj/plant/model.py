@@ -146,7 +146,9 @@ def build_xml(
         if not end_stops:
             return ""
         top = cylinder_extended_length(cyl)
-        return f' limited="true" range="{top - cyl.stroke_m:.12g} {top:.12g}"'
+        # a stiff stop: the discrete integrator keeps any timeconst stable (refsafe)
+        return (f' limited="true" range="{top - cyl.stroke_m:.12g} {top:.12g}"'
+                f' solreflimit="0.002 1"')
 
     # link 3 pieces: the root piece is part of body link3, the others nest
     pieces = []
