@@ -108,6 +108,27 @@ def cmd_feasibility(args) -> int:
     return 0
 
 
+def cmd_validate(args) -> int:
+    """MuJoCo chain against the assumed-mode model and exact beam theory."""
+    from hdfrms_mj.outputs.files import ensure_writable_dir, write_json
+    from hdfrms_mj.params import load_preset
+    from hdfrms_mj.tools import validate
+
+    preset = load_preset(args.preset)
+    if args.json:
+        _check_output_file(args.json)
+    if args.report:
+        ensure_writable_dir(args.report)
+    result = validate.run(preset, args.report, progress=lambda msg: print(f"  {msg}",
+                                                                          flush=True))
+    from hdfrms_mj.outputs.validation_report import summary_markdown
+
+    print(summary_markdown(result))
+    if args.json:
+        write_json(args.json, result)
+    return 0
+
+
 def _check_output_file(path) -> None:
     """Fail early, before any work, if ``path`` cannot be written."""
     import os
@@ -138,6 +159,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--payload", default="600", help="payload mass in kg (default 600)")
     p.add_argument("--json", help="also write the report as JSON to this file")
     p.set_defaults(func=cmd_feasibility)
+
+    p = sub.add_parser("validate", help="MuJoCo chain against the AMM and exact beam theory")
+    _preset_arg(p)
+    p.add_argument("--json", help="write the records as JSON to this file")
+    p.add_argument("--report", help="folder for plots and a Markdown summary")
+    p.set_defaults(func=cmd_validate)
     return parser
 
 

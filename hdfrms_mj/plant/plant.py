@@ -148,8 +148,13 @@ class Plant:
         return np.array([d.qpos[self.arm.hinge_qpos] for d in self.datas])
 
     def tip_position(self) -> np.ndarray:
-        """Tip (payload) position (B, 3) in m, world frame."""
-        return np.array([d.site_xpos[self.arm.tip_site] for d in self.datas])
+        """Tip (payload) position (B, 3) in m, world frame, at the current qpos (mj_step
+        leaves site_xpos at the start-of-step pose, so kinematics are recomputed)."""
+        out = []
+        for model, data in zip(self.models, self.datas, strict=True):
+            mujoco.mj_kinematics(model, data)
+            out.append(data.site_xpos[self.arm.tip_site].copy())
+        return np.array(out)
 
     def payload_mass(self) -> np.ndarray:
         return np.array([p.mass_kg for p in self.payloads])
