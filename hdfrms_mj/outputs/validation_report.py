@@ -94,7 +94,8 @@ def summary_markdown(result: dict) -> str:
                     return f"{v:.3f} ({100 * (v / ex - 1):+.2f} %)"
 
                 lines.append(
-                    f"| {boundary} | {payload:g} kg | {mode} | {ex:.3f} | {cell(rows[5]['mujoco_hz'])}"
+                    f"| {boundary} | {payload:g} kg | {mode} | {ex:.3f}"
+                    f" | {cell(rows[5]['mujoco_hz'])}"
                     f" | {cell(rows[10]['mujoco_hz'])} | {cell(rows[20]['mujoco_hz'])}"
                     f" | {cell(rows[5]['amm_hz'])} | {cell(rows[5]['amm_loaded_hz'])} |")
     lines += ["", "Expected disagreements (PHYSICS.md H1b): the paper's AMM keeps pinned modes "
