@@ -12,7 +12,7 @@ from hdfrms_mj.cli import main
 from hdfrms_mj.design.amm import AssumedModeModel, make_basis, simulate
 from hdfrms_mj.design.beam import CLAMPED, PINNED, Beam, eigenvalues
 from hdfrms_mj.design.modal import ModalEstimator
-from hdfrms_mj.plant.model import link3_layout
+from hdfrms_mj.plant.layout import link3_layout
 from hdfrms_mj.tools.validate import free_response
 
 RNG = np.random.default_rng(7)

@@ -46,9 +46,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import eigh
 
-from hdfrms_mj.design.beam import CLAMPED, PINNED, Beam, mode_shape
+from hdfrms_mj.design.beam import CLAMPED, PINNED, Beam, mode_shape, structural_damping_time
 from hdfrms_mj.params import Preset
-from hdfrms_mj.plant.model import structural_damping_time
 
 BASES = ("paper", "pinned_loaded", "clamped_loaded")
 

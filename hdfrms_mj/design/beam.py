@@ -159,6 +159,13 @@ class Beam:
         return out
 
 
+def structural_damping_time(preset) -> float:
+    """beta in d = beta k: gives link 3's mode 1 (clamped, no payload) the preset's ratio."""
+    m = preset.mechanism
+    beam = Beam(m.link3_length_m, m.link3_density_kg_m, m.link3_bending_stiffness_nm2)
+    return 2.0 * m.link3_damping_ratio / beam.omega(CLAMPED, 1)[0]
+
+
 def mode_shape(beta: float, coef: np.ndarray, r: np.ndarray, derivative: int = 0) -> np.ndarray:
     """W^(derivative)(r) of A sin + B cos + C sinh + D cosh of beta r."""
     A, B, C, D = coef

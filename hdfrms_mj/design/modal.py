@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hdfrms_mj.plant.model import link3_layout
+from hdfrms_mj.plant.layout import link3_layout
 
 
 class ModalEstimator:

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from hdfrms_mj.params import Preset
-from hdfrms_mj.plant.model import cylinder_extended_length
 
 # column indices of ActuatorSet.coef
 C_AREA1 = 0  # A1 (m^2) or D (m^3/rad)
@@ -105,7 +104,7 @@ class ActuatorSet:
             row[C_LEAK] = cyl.leakage_coeff_m3_pa_s
             row[C_V0] = cyl.dead_volume_m3
             row[C_VOL_AREA1], row[C_VOL_AREA2] = cyl.area1_m2, cyl.area2_m2
-            row[C_YMAX] = cylinder_extended_length(cyl)
+            row[C_YMAX] = cyl.extended_length_m
             row[C_YMIN] = row[C_YMAX] - cyl.stroke_m
             row[C_VISC] = cyl.viscous_friction_ns_m
             row[C_COUL] = cyl.coulomb_friction_n

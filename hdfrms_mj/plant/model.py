@@ -38,9 +38,10 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from hdfrms_mj.design.beam import CLAMPED, Beam
+from hdfrms_mj.design.beam import structural_damping_time
 from hdfrms_mj.params import Preset, check_payload, check_segments
 from hdfrms_mj.plant.assets import asset_text
+from hdfrms_mj.plant.layout import link3_layout
 
 TIMESTEP_S = 1e-4
 DEFAULT_SEGMENTS = 10
@@ -52,26 +53,6 @@ LINK2_RADIUS_M = 0.09
 
 def hinge_name(i: int) -> str:
     return f"link3_hinge_{i}"
-
-
-def link3_layout(length_m: float, segments: int) -> tuple[np.ndarray, np.ndarray]:
-    """Hinge positions and piece extents of the rigid-finite-element chain.
-
-    Returns (hinge_x, piece_bounds): hinge_x[i] = (i + 1/2) l for i < N, and piece j spans
-    piece_bounds[j] .. piece_bounds[j + 1], j = 0 .. N (N + 1 pieces, the end ones l / 2).
-    """
-    l = length_m / segments
-    hinge_x = (np.arange(segments) + 0.5) * l
-    bounds = np.concatenate([[0.0], hinge_x, [length_m]])
-    return hinge_x, bounds
-
-
-def structural_damping_time(preset: Preset) -> float:
-    """beta in d = beta k: gives mode 1 (clamped, no payload) the preset's damping ratio."""
-    m = preset.mechanism
-    beam = Beam(m.link3_length_m, m.link3_density_kg_m, m.link3_bending_stiffness_nm2)
-    omega1 = beam.omega(CLAMPED, 1)[0]
-    return 2.0 * m.link3_damping_ratio / omega1
 
 
 def cylinder_extended_length(cyl) -> float:

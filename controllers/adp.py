@@ -1,0 +1,204 @@
+"""Critic-only adaptive dynamic programming in the slow subsystem (paper section 4.1).
+
+Tracking error e = x - x_d, x = [theta; theta_dot] (6 states). The critic is a 6-8-1 network
+J^(e) = w^T sigma(e) with 8 hidden units of fixed input weights and 8 learned output weights
+w (paper: w0 = [1.4 1.7 0.6 1.3 0.4 1.9 0.8 0.9], alpha = 0.02). The control is
+
+    I_v = -1/2 R^-1 g_e(x)^T grad sigma(e)^T w,      g_e = [0; g(x)],
+
+and the weights follow the Hamiltonian residual (paper eq. 57):
+
+    e_P = e^T Q e + I_v^T R I_v + w^T eta,   eta = grad sigma(e) e_dot,
+    w_dot = -alpha e_P eta / (1 + eta^T eta)^2,
+
+normalised (the usual remedy for the critic's drift), then projected onto a box that keeps
+the policy stabilising (each eigen-feature weight in [0.25, 4]: an LQR's gain margin is
+[1/2, inf); the coupling features in [-0.5, 0.5]).
+
+Choices on hazard H9 (written down in docs/hazards.md):
+
+- Input units (H13). The control enters in acceleration units v = g(x) I_v (rad/s^2), i.e. R
+  is taken on g(x) I_v; the current follows through the damped pseudo-inverse of g
+  (hazard H3). The error dynamics are then the double integrator e1' = e2, e2' = v, whose
+  Riccati solution P is known, which fixes the hidden layer below.
+- Q and R: per joint Q = diag(1, 2 zeta^2... ) chosen so that the LQR of the double
+  integrator puts both poles at -omega (critically damped), omega = 20 rad/s by default:
+  Q_j = diag(1, (4 zeta^2 - 2) / omega^2), R_j = 1 / omega^4.
+- Hidden layer: the eigen-directions u_k of each joint's 2 x 2 block of P (6 units) and two
+  joint-2/3 coupling directions (ideal weight 0), each unit
+  sigma_k(e) = lambda_k c_k^2 S(u_k^T e / c_k) with S(z) = 4 [ln(1 + e^z) + ln(1 + e^-z) - 2 ln 2],
+  whose derivative 4 tanh(z/2) = 4 (2 sig(z) - 1) is a centred sigmoid. S is even, so
+  grad sigma(0) = 0: no bias current at zero error (H9); S(z) ~ z^2 for small z, so
+  w = 1 reproduces the LQR value e^T P e near the origin; for |z| >> 1 the gradient
+  saturates, which bounds the control for large errors (c_k: 0.3 rad and 3 rad/s).
+- e_dot needs the joint accelerations: a first-order filtered derivative of the measured
+  joint rates (time constant 2 ms).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from controllers.lqr import lqr
+
+PAPER_W0 = np.array([1.4, 1.7, 0.6, 1.3, 0.4, 1.9, 0.8, 0.9])
+PAPER_ALPHA = 0.02
+ERROR_SCALE = np.array([0.05, 0.05, 0.05, 0.2, 0.2, 0.2])  # rad, rad/s
+
+
+@dataclass(frozen=True)
+class CriticDesign:
+    """Fixed hidden layer and cost of the critic (pure data)."""
+
+    directions: np.ndarray  # (8, 6) unit input weights u_k
+    eigenvalues: np.ndarray  # (8,) lambda_k
+    scales: np.ndarray  # (8,) c_k
+    w0: np.ndarray  # (8,)
+    w_low: np.ndarray  # (8,)
+    w_high: np.ndarray  # (8,)
+    Q: np.ndarray  # (6, 6)
+    R: np.ndarray  # (3, 3) on the acceleration-unit control
+    P: np.ndarray  # (6, 6) the LQR value the critic starts near
+    alpha: float
+    omega: np.ndarray  # (3,)
+
+
+def design_critic(omega=(20.0, 20.0, 20.0), zeta: float = 1.0, w0=PAPER_W0,
+                  alpha: float = PAPER_ALPHA, coupling_fraction: float = 0.1) -> CriticDesign:
+    """The critic's hidden layer from the double-integrator LQR of each joint."""
+    omega = np.asarray(omega, float)
+    Q = np.zeros((6, 6))
+    R = np.zeros((3, 3))
+    P = np.zeros((6, 6))
+    directions, eigenvalues = [], []
+    for j in range(3):
+        qj = np.diag([1.0, (4 * zeta**2 - 2) / omega[j] ** 2])
+        rj = np.array([[1.0 / omega[j] ** 4]])
+        design = lqr([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], qj, rj)
+        idx = [j, j + 3]
+        Q[np.ix_(idx, idx)] = qj
+        R[j, j] = rj[0, 0]
+        P[np.ix_(idx, idx)] = design.P
+        lam, vec = np.linalg.eigh(design.P)
+        for m in (1, 0):  # larger eigenvalue first
+            u = np.zeros(6)
+            u[idx] = vec[:, m]
+            directions.append(u)
+            eigenvalues.append(lam[m])
+    for k in (0, 3):  # joint 2/3 coupling: position, then rate
+        u = np.zeros(6)
+        u[[1 + k, 2 + k]] = 1 / math.sqrt(2)
+        directions.append(u)
+        eigenvalues.append(coupling_fraction * P[1 + k, 1 + k])
+    directions = np.array(directions)
+    scales = np.sqrt(((directions * ERROR_SCALE) ** 2).sum(axis=1))
+    w_low = np.array([0.25] * 6 + [-0.5] * 2)
+    w_high = np.array([4.0] * 6 + [0.5] * 2)
+    return CriticDesign(directions, np.array(eigenvalues), scales, np.asarray(w0, float),
+                        w_low, w_high, Q, R, P, float(alpha), omega)
+
+
+@njit(cache=True)
+def critic_gradient(e, directions, eigenvalues, scales, grad):
+    """grad sigma(e), (8, 6)."""
+    for k in range(directions.shape[0]):
+        z = 0.0
+        for i in range(6):
+            z += directions[k, i] * e[i]
+        z /= scales[k]
+        a = 4.0 * eigenvalues[k] * scales[k] * math.tanh(0.5 * z)
+        for i in range(6):
+            grad[k, i] = a * directions[k, i]
+
+
+@njit(cache=True)
+def critic_value(e, directions, eigenvalues, scales, w) -> float:
+    total = 0.0
+    for k in range(directions.shape[0]):
+        z = 0.0
+        for i in range(6):
+            z += directions[k, i] * e[i]
+        z /= scales[k]
+        az = abs(z)
+        s = 4.0 * (az + 2.0 * math.log1p(math.exp(-az)) - 2.0 * math.log(2.0))
+        total += w[k] * eigenvalues[k] * scales[k] ** 2 * s
+    return total
+
+
+@njit(cache=True)
+def adp_control(grad, w, r_diag, out):
+    """v = -1/2 R^-1 [0 I] grad^T w (acceleration units), (3,)."""
+    for j in range(3):
+        s = 0.0
+        for k in range(grad.shape[0]):
+            s += grad[k, 3 + j] * w[k]
+        out[j] = -0.5 * s / r_diag[j]
+
+
+@njit(cache=True)
+def update_weights(w, eta, cost, alpha, dt, w_low, w_high) -> float:
+    """One normalised-gradient step on the Hamiltonian residual; returns e_P."""
+    e_p = cost
+    nrm = 1.0
+    for k in range(w.shape[0]):
+        e_p += w[k] * eta[k]
+        nrm += eta[k] * eta[k]
+    gain = alpha * dt * e_p / (nrm * nrm)
+    for k in range(w.shape[0]):
+        w[k] -= gain * eta[k]
+        if w[k] < w_low[k]:
+            w[k] = w_low[k]
+        elif w[k] > w_high[k]:
+            w[k] = w_high[k]
+    return e_p
+
+
+@njit(cache=True)
+def _learn_linear(A, B, Q, R, w, alpha, dt, steps, noise_amp, noise_until, x0):
+    """Critic-only ADP on x' = A x + B u with the quadratic basis [x1^2, x1 x2, x2^2]."""
+    x = x0.copy()
+    eta = np.zeros(3)
+    lo = np.full(3, -1e9)
+    hi = np.full(3, 1e9)
+    for n in range(steps):
+        t = n * dt
+        # policy from the critic: u = -1/2 R^-1 B^T dJ/dx, dJ/dx = [2 w1 x1 + w2 x2, w2 x1 + 2 w3 x2]
+        g0 = 2 * w[0] * x[0] + w[1] * x[1]
+        g1 = w[1] * x[0] + 2 * w[2] * x[1]
+        mu = -0.5 * (B[0, 0] * g0 + B[1, 0] * g1) / R[0, 0]
+        probe = 0.0
+        if t < noise_until:  # persistence of excitation
+            probe = noise_amp * (math.sin(1.1 * t) ** 2 * math.cos(t) + math.sin(2.3 * t) ** 2
+                                 * math.cos(0.7 * t) + math.sin(4.1 * t) ** 3
+                                 + math.sin(0.3 * t) * math.cos(3.3 * t) ** 2)
+        u = mu + probe
+        xd0 = A[0, 0] * x[0] + A[0, 1] * x[1] + B[0, 0] * u
+        xd1 = A[1, 0] * x[0] + A[1, 1] * x[1] + B[1, 0] * u
+        eta[0] = 2 * x[0] * xd0
+        eta[1] = x[1] * xd0 + x[0] * xd1
+        eta[2] = 2 * x[1] * xd1
+        # HJB residual of the policy mu from data driven by mu + probe:
+        # grad J . (A x + B mu) = grad J . x_dot - grad J . B probe = grad J . x_dot + 2 mu R probe
+        cost = Q[0, 0] * x[0] ** 2 + 2 * Q[0, 1] * x[0] * x[1] + Q[1, 1] * x[1] ** 2 \
+            + R[0, 0] * mu * mu + 2.0 * mu * R[0, 0] * probe
+        update_weights(w, eta, cost, alpha, dt, lo, hi)
+        x[0] += dt * xd0
+        x[1] += dt * xd1
+        if x[0] * x[0] + x[1] * x[1] < 1e-6:  # restart: keep the state excited
+            x[:] = x0
+    return w
+
+
+def learn_linear_value(A, B, Q, R, alpha=10.0, duration=600.0, dt=1e-3, noise=1.0,
+                       noise_until=None, w_init=(1.0, 0.0, 1.0), x0=(1.0, -1.0)) -> np.ndarray:
+    """Run the critic-only learning law on a 2-state linear system; return the learned P."""
+    w = _learn_linear(np.asarray(A, float), np.asarray(B, float), np.asarray(Q, float),
+                      np.asarray(R, float), np.array(w_init, float), float(alpha), float(dt),
+                      int(duration / dt), float(noise),
+                      float(duration if noise_until is None else noise_until),
+                      np.array(x0, float))
+    return np.array([[w[0], w[1] / 2], [w[1] / 2, w[2]]])

@@ -1,0 +1,46 @@
+"""Linear-quadratic regulator design (pure): the SFS vibration controller of the paper.
+
+For dX/dt = A X + B u minimising the integral of X^T Q X + u^T R u, the gain is
+K = R^-1 B^T P with P the stabilising solution of the continuous algebraic Riccati equation
+A^T P + P A - P B R^-1 B^T P + Q = 0 (paper eq. 64-66).
+
+Theorem 2 of the paper (robustness): the closed loop stays stable under a perturbation
+Delta A of A with ||Delta A||_2 < lambda_min(Q + P B R^-1 B^T P) / (2 rho(P)).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve_continuous_are
+
+from hdfrms_mj.errors import HdfrmsError
+
+
+@dataclass(frozen=True)
+class LQRDesign:
+    K: np.ndarray
+    P: np.ndarray
+    poles: np.ndarray
+    riccati_residual: float  # ||A^T P + P A - P B R^-1 B^T P + Q|| / ||Q||
+    robustness_bound: float  # Theorem 2
+
+
+def lqr(A, B, Q, R) -> LQRDesign:
+    """Gain, Riccati solution, closed-loop poles and the Theorem 2 bound."""
+    A, B, Q, R = (np.atleast_2d(np.asarray(m, float)) for m in (A, B, Q, R))
+    n, m = B.shape
+    if A.shape != (n, n) or Q.shape != (n, n) or R.shape != (m, m):
+        raise HdfrmsError(f"lqr: shapes A {A.shape}, B {B.shape}, Q {Q.shape}, R {R.shape} "
+                          "do not fit")
+    P = solve_continuous_are(A, B, Q, R)
+    P = 0.5 * (P + P.T)
+    Rinv_Bt = np.linalg.solve(R, B.T)
+    K = Rinv_Bt @ P
+    residual = A.T @ P + P @ A - P @ B @ Rinv_Bt @ P + Q
+    rel = float(np.linalg.norm(residual) / np.linalg.norm(Q))
+    bound = float(np.linalg.eigvalsh(Q + P @ B @ Rinv_Bt @ P).min()
+                  / (2 * np.abs(np.linalg.eigvalsh(P)).max()))
+    return LQRDesign(K=K, P=P, poles=np.linalg.eigvals(A - B @ K), riccati_residual=rel,
+                     robustness_bound=bound)

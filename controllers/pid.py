@@ -1,0 +1,61 @@
+"""Independent joint PID on the valve currents: the baseline industry would use.
+
+I_j = s_j I_ref,j [K_p e_j + K_i int e_j + K_d e_j_dot],  e = theta_d - theta,
+
+with I_ref the peak-flow currents (H13), gains fixed (no model, no scheduling) and the sign
+s_j = -sign(J_j) fixed at the initial pose: with the paper's collinear mounts J changes sign
+at theta = 0, where this fixed-sign loop turns into positive feedback (hazard H3). The valve
+is a velocity source (the leakage is tiny), so K_p in 1/rad sets a bandwidth of about
+K_p theta_dot_peak.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.measurement import Measurement, SinusoidReference
+from hdfrms_mj.params import Preset
+from hdfrms_mj.plant.actuators import C_DIRECT, C_MOUNT_A, C_MOUNT_B, C_OFFSET, ActuatorSet
+from hdfrms_mj.plant.geometry import length_and_arm
+
+
+class PIDController:
+    name = "pid"
+
+    def __init__(self, preset: Preset, reference: SinusoidReference | None = None,
+                 kp=(13.0, 16.0, 40.0), ki=(20.0, 20.0, 40.0), kd=(0.0, 0.0, 0.0),
+                 dt: float = 1e-4):
+        from controllers.composite import peak_flow_currents
+
+        self.reference = reference or SinusoidReference.paper()
+        self.i_ref = peak_flow_currents(preset)
+        self.coef = ActuatorSet.from_preset(preset).coef
+        self.kp, self.ki, self.kd = (np.asarray(g, float) for g in (kp, ki, kd))
+        self.dt = dt
+        self.parts = np.zeros((3, 3))
+        self.reset()
+
+    def reset(self, theta0=None) -> None:
+        self.integral = np.zeros(3)
+        self.hold = np.zeros(3)
+        self.sign = np.ones(3)
+        if theta0 is not None:
+            for j in range(3):
+                c = self.coef[j]
+                _, arm = length_and_arm(float(theta0[j]), c[C_MOUNT_A], c[C_MOUNT_B],
+                                        c[C_OFFSET], c[C_DIRECT])
+                self.sign[j] = 1.0 if arm >= 0 else -1.0
+
+    def set_holding(self, current) -> None:
+        """The holding current at the start (what a commissioning engineer would trim)."""
+        self.hold = np.asarray(current, float).copy()
+
+    def __call__(self, t: float, m: Measurement) -> np.ndarray:
+        th_d, rate_d, _ = self.reference.at(t)
+        e = th_d - m.theta
+        self.integral += self.dt * e
+        u = self.kp * e + self.ki * self.integral + self.kd * (rate_d - m.theta_dot)
+        current = self.hold + self.sign * self.i_ref * u
+        self.parts[:] = 0.0
+        self.parts[0] = current
+        return current

@@ -1,0 +1,197 @@
+"""The closed loop: MuJoCo plant + hydraulic plugin + a controller, every 0.1 ms step.
+
+The controller sees only a :class:`~controllers.measurement.Measurement` built from sensors:
+joint encoders and rates, the actuator forces from the pressure readings, and the link-3
+hinge angles and rates (strain gauges). Optional Gaussian sensor noise.
+
+Uncertainties of paper section 5.2 (hazard H10), from a seeded generator:
+psi (into the joint dynamics) is added as a joint torque in N m, as printed (negligible against
+torques of 1e4 N m, which is the paper's number taken literally); F (into the hydraulic
+torque dynamics) is taken in sigma1 units, dtau/dsigma1 += F, which is a current offset
+F / C~ on the valve (1e-3 A, 10-100 times the holding currents). ``r`` is redrawn every
+``uncertainty_hold_s`` (1 ms) from U[0, 1], like MATLAB's rand in the paper.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers.measurement import Measurement, SinusoidReference
+from hdfrms_mj.design.decomposition import hydraulic_coefficients
+from hdfrms_mj.errors import DivergenceError, HdfrmsError
+from hdfrms_mj.params import Preset
+from hdfrms_mj.plant.payload import PayloadSchedule
+from hdfrms_mj.plant.plant import PAPER_INITIAL_THETA, Plant
+
+LOG_EVERY = 10  # steps: a log row every 1 ms
+
+
+@dataclass
+class Uncertainty:
+    """The paper's psi and F (section 5.2), scaled by ``scale`` (0 switches them off)."""
+
+    scale: float = 1.0
+    hold_s: float = 1e-3
+
+    def psi(self, t, r):
+        return self.scale * np.array([0.001 * math.sin(1.5 * t) + 0.0004 * r[0],
+                                      0.0005 * math.cos(t) + 0.0005 * r[1],
+                                      0.0005 * math.sin(0.5 * t) + 0.0005 * r[2]])
+
+    def force(self, t, r):
+        return self.scale * np.array([0.001 * math.cos(5 * t) + 0.001 * r[3],
+                                      0.001 * math.sin(3.5 * t) + 0.001 * r[4],
+                                      0.001 * math.sin(4 * t) + 0.001 * r[5]])
+
+
+@dataclass
+class RunConfig:
+    preset: Preset
+    fidelity: str = "paper"
+    segments: int = 10
+    payload: PayloadSchedule = field(default_factory=lambda: PayloadSchedule.constant(0.0))
+    designer_payload_kg: float | None = None  # what the controller assumes (default: initial)
+    duration_s: float = 10.0
+    theta0: tuple = PAPER_INITIAL_THETA
+    uncertainty: Uncertainty | None = None
+    sensor_noise: float = 0.0  # std of joint-angle noise (rad); rates and forces scaled alike
+    seed: int = 0
+    reference: SinusoidReference = field(default_factory=SinusoidReference.paper)
+
+
+def make_controller(name: str, cfg: RunConfig, **options):
+    """A controller by name: composite (ADP), asmc (the paper's SSS comparator), pid."""
+    from controllers.composite import CompositeConfig, CompositeController
+    from controllers.pid import PIDController
+
+    designer = cfg.payload.initial_kg if cfg.designer_payload_kg is None \
+        else cfg.designer_payload_kg
+    if name == "composite":
+        return CompositeController(cfg.preset, designer, cfg.segments,
+                                   CompositeConfig(**options), cfg.reference)
+    if name == "asmc":
+        return CompositeController(cfg.preset, designer, cfg.segments,
+                                   CompositeConfig(slow_law="asmc", **options), cfg.reference)
+    if name == "pid":
+        return PIDController(cfg.preset, cfg.reference, **options)
+    raise HdfrmsError(f"unknown controller '{name}' (known: composite, asmc, pid)")
+
+
+class ClosedLoop:
+    """One run of a controller on the MuJoCo plant."""
+
+    def __init__(self, cfg: RunConfig, controller):
+        self.cfg = cfg
+        cfg.payload.check_within(cfg.duration_s)
+        self.plant = Plant(cfg.preset, cfg.fidelity, cfg.segments, cfg.payload)
+        self.controller = controller
+        self.rng = np.random.default_rng(cfg.seed)
+        arm = self.plant.arm
+        self._hq = slice(int(arm.hinge_qpos[0]), int(arm.hinge_qpos[-1]) + 1)
+        self._hd = slice(int(arm.hinge_dof[0]), int(arm.hinge_dof[-1]) + 1)
+
+    def _measure(self, noise) -> Measurement:
+        plug = self.plant.plugin
+        data = self.plant.datas[0]
+        force = plug.force[0] if self.cfg.fidelity == "paper" else plug.actuator_force[0]
+        m = Measurement(plug.theta[0], plug.theta_dot[0], force, data.qpos[self._hq],
+                        data.qvel[self._hd])
+        if noise:
+            s = self.cfg.sensor_noise
+            m = Measurement(m.theta + s * self.rng.standard_normal(3),
+                            m.theta_dot + 10 * s * self.rng.standard_normal(3),
+                            m.actuator_force * (1 + s * self.rng.standard_normal(3)),
+                            m.hinge_angles + 1e-3 * s * self.rng.standard_normal(len(
+                                m.hinge_angles)), m.hinge_rates)
+        return m
+
+    def run(self, progress=None) -> dict:
+        cfg, plant, ctl = self.cfg, self.plant, self.controller
+        hold = plant.reset(cfg.theta0)
+        ctl.reset(cfg.theta0)
+        if hasattr(ctl, "set_holding"):
+            ctl.set_holding(hold[0])
+        if hasattr(ctl, "last_current"):
+            ctl.last_current[:] = hold[0]
+        steps = int(round(cfg.duration_s / plant.dt))
+        n_log = steps // LOG_EVERY + 1
+        arm = plant.arm
+        log = {
+            "t": np.zeros(n_log), "theta": np.zeros((n_log, 3)),
+            "theta_ref": np.zeros((n_log, 3)), "q": np.zeros((n_log, 2)),
+            "load_pressure": np.zeros((n_log, 3)), "current": np.zeros((n_log, 3)),
+            "current_parts": np.zeros((n_log, 3, 3)), "critic_weights": np.zeros((n_log, 8)),
+            "payload": np.zeros(n_log), "qpos": np.zeros((n_log, arm.model.nq)),
+            "tip_deflection": np.zeros(n_log),
+        }
+        if cfg.fidelity == "physical":
+            log["chamber_pressure"] = np.zeros((n_log, 3, 2))
+        unc = cfg.uncertainty
+        r = self.rng.uniform(0, 1, 6)
+        next_draw = 0.0
+        disturbance_torque = np.zeros(3)
+        current = np.zeros((1, 3))
+        data = plant.datas[0]
+        row = 0
+        started = time.perf_counter()
+        peak_pressure = 0.0
+        try:
+            for n in range(steps + 1):
+                t = n * plant.dt
+                m = self._measure(cfg.sensor_noise > 0)
+                cmd = ctl(t, m)
+                current[0] = cmd
+                if unc is not None and unc.scale:
+                    if t >= next_draw:
+                        r = self.rng.uniform(0, 1, 6)
+                        next_draw = t + unc.hold_s
+                        hc = hydraulic_coefficients(cfg.preset, m.theta)
+                        # dtau/dsigma1 += F  ->  tau_dot += beta F = C (F / C~): a current offset
+                        c_scaled = hc.C * hc.eps1
+                        with np.errstate(divide="ignore"):
+                            offset = np.where(np.abs(c_scaled) > 1e-30,
+                                              unc.force(t, r) / c_scaled, 0.0)
+                        disturbance_torque = unc.psi(t, r)
+                        unc_current = offset
+                    current[0] = cmd + unc_current
+                    data.qfrc_applied[arm.joint_dof] = disturbance_torque
+                if n % LOG_EVERY == 0:
+                    ref = cfg.reference.at(t)[0]
+                    log["t"][row] = t
+                    log["theta"][row] = m.theta
+                    log["theta_ref"][row] = ref
+                    modal = getattr(ctl, "modal", None)
+                    if modal is not None:
+                        log["q"][row] = modal[:2]
+                    log["load_pressure"][row] = plant.plugin.load_pressure[0]
+                    log["current"][row] = current[0]
+                    parts = getattr(ctl, "parts", None)
+                    if parts is not None:
+                        log["current_parts"][row] = parts
+                    weights = getattr(ctl, "critic_weights", None)
+                    if weights is not None:
+                        log["critic_weights"][row] = weights
+                    log["payload"][row] = plant.payloads[0].mass_kg
+                    log["qpos"][row] = data.qpos
+                    if "chamber_pressure" in log:
+                        log["chamber_pressure"][row] = plant.plugin.pressure[0]
+                    peak_pressure = max(peak_pressure, float(np.abs(
+                        plant.plugin.load_pressure[0]).max()))
+                    row += 1
+                    if progress is not None and row % 1000 == 0:
+                        progress(t)
+                if n == steps:
+                    break
+                plant.step(current)
+        except DivergenceError as exc:
+            raise DivergenceError(f"{exc} (controller {getattr(ctl, 'name', '?')})") from None
+        wall = time.perf_counter() - started
+        for key in list(log):
+            log[key] = log[key][:row]
+        log["wall_time_s"] = wall
+        log["steps"] = steps
+        return log
