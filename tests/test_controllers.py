@@ -1,0 +1,106 @@
+"""Control laws: pure design steps and short closed loops on the MuJoCo plant (issue 5, part)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.adp import critic_gradient, critic_value, design_critic, learn_linear_value
+from controllers.composite import CompositeController
+from controllers.lqr import lqr
+from controllers.measurement import SinusoidReference
+from hdfrms_mj.design.amm import AssumedModeModel
+from hdfrms_mj.design.decomposition import hydraulic_coefficients
+from hdfrms_mj.design.feasibility import paper_trajectory
+from hdfrms_mj.design.rigid import rigid_dynamics, rigid_parameters
+from hdfrms_mj.plant.payload import PayloadSchedule
+from hdfrms_mj.runs.closed_loop import ClosedLoop, RunConfig, make_controller
+
+
+@pytest.mark.parametrize("payload", [0.0, 600.0])
+def test_rigid_model_is_the_amm_at_zero_deflection(paper, payload):
+    amm = AssumedModeModel(paper, payload, "paper")
+    p = rigid_parameters(paper, payload)
+    rng = np.random.default_rng(3)
+    M, h, g = np.zeros((3, 3)), np.zeros(3), np.zeros(3)
+    for _ in range(20):
+        th, w = rng.uniform(-1.5, 1.5, 3), rng.uniform(-1.5, 1.5, 3)
+        rigid_dynamics(th, w, p, M, h, g)
+        x, xd = np.r_[th, 0, 0], np.r_[w, 0, 0]
+        np.testing.assert_allclose(M, amm.mass_matrix(x)[:3, :3], rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(h, amm.bias(x, xd)[:3], rtol=1e-10, atol=1e-8)
+        np.testing.assert_allclose(g, amm.gravity(x)[:3], rtol=1e-12, atol=1e-9)
+
+
+def test_modal_stiffness_and_eps_ordering_of_hazard_h12(paper):
+    amm = AssumedModeModel(paper, 0.0, "paper")
+    np.testing.assert_allclose(np.diag(amm.K), [7.1e9, 4.0e13], rtol=0.01)
+    eps1 = hydraulic_coefficients(paper, [0, 0.5, 0.5]).eps1
+    assert 1 / amm.K[0, 0] < eps1  # the paper's 0 < eps1 << eps2 fails (H12a)
+
+
+def test_lqr_design_solves_riccati_on_a_textbook_case():
+    # double integrator, Q = I, R = 1: P = [[sqrt 3, 1], [1, sqrt 3]], K = [1, sqrt 3]
+    d = lqr([[0, 1], [0, 0]], [[0], [1]], np.eye(2), [[1.0]])
+    np.testing.assert_allclose(d.P, [[math.sqrt(3), 1], [1, math.sqrt(3)]], rtol=1e-10)
+    np.testing.assert_allclose(d.K, [[1, math.sqrt(3)]], rtol=1e-10)
+    assert d.riccati_residual < 1e-9 and np.all(d.poles.real < 0) and d.robustness_bound > 0
+
+
+@pytest.mark.parametrize("payload", [0.0, 600.0])
+def test_vibration_lqr_is_stabilising_along_the_trajectory(paper, payload):
+    ctl = CompositeController(paper, payload, 10)
+    theta, _, _ = paper_trajectory(np.linspace(0, 10, 41))
+    designed = 0
+    for th in theta:
+        if min(abs(th[1]), abs(th[2])) < 0.05:
+            continue  # both cylinders near J = 0: the fast subsystem loses its input (H3)
+        design, A, B = ctl.design_vibration(th)
+        assert design.riccati_residual < 1e-9
+        assert np.all(design.poles.real < 0)
+        assert design.robustness_bound > 0
+        designed += 1
+    assert designed > 25
+
+
+def test_adp_learning_law_converges_to_the_riccati_solution():
+    A = np.array([[-1.0, 1.0], [-0.5, -0.5]])
+    B = np.array([[0.0], [1.0]])
+    Q, R = np.eye(2), np.array([[1.0]])
+    exact = lqr(A, B, Q, R).P
+    learned = learn_linear_value(A, B, Q, R, alpha=5.0, duration=1000.0, noise=1.0)
+    assert np.abs(learned - exact).max() / np.abs(exact).max() < 0.02
+
+
+def test_critic_has_no_bias_at_zero_error_and_matches_lqr_value_nearby():
+    c = design_critic()
+    grad = np.zeros((8, 6))
+    critic_gradient(np.zeros(6), c.directions, c.eigenvalues, c.scales, grad)
+    assert np.all(grad == 0.0)
+    w = np.array([1.0] * 6 + [0.0] * 2)
+    e = 1e-4 * np.array([1.0, -2.0, 0.5, 3.0, 1.0, -1.0])
+    assert critic_value(e, c.directions, c.eigenvalues, c.scales, w) == pytest.approx(
+        e @ c.P @ e, rel=1e-5)
+
+
+def _closed_loop(paper, reference, theta0, duration, **options):
+    cfg = RunConfig(paper, "paper", 10, PayloadSchedule.constant(0.0), duration_s=duration,
+                    theta0=theta0, reference=reference)
+    ctl = make_controller("composite", cfg, vibration=False, learn=False, **options)
+    return ClosedLoop(cfg, ctl).run()
+
+
+def test_composite_holds_the_equilibrium(paper):
+    theta0 = (1.0, 0.3, 0.3)
+    log = _closed_loop(paper, SinusoidReference.hold(theta0), theta0, 0.5)
+    assert np.abs(log["theta"] - np.array(theta0)).max() < 1e-4
+
+
+def test_composite_tracks_a_shoulder_sinusoid_on_the_mujoco_plant(paper):
+    theta0 = (1.0, 0.3, 0.2)
+    ref = SinusoidReference(theta0, (0.0, 0.2, 0.0), (1.0, 1.5, 1.0), (0.0, 0.0, 0.0))
+    log = _closed_loop(paper, ref, theta0, 3.0)
+    # the start blend (0.3 s, critically damped) has merged into theta_d after ~2 s
+    err = np.abs(log["theta"] - log["theta_ref"])[log["t"] > 2.0]
+    assert err[:, 1].max() < 1e-3 and err[:, 2].max() < 1e-3
+    assert np.abs(log["current_parts"][:, 2]).max() > 0  # the servo acts
