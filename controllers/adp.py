@@ -166,7 +166,8 @@ def _learn_linear(A, B, Q, R, w, alpha, dt, steps, noise_amp, noise_until, x0):
     hi = np.full(3, 1e9)
     for n in range(steps):
         t = n * dt
-        # policy from the critic: u = -1/2 R^-1 B^T dJ/dx, dJ/dx = [2 w1 x1 + w2 x2, w2 x1 + 2 w3 x2]
+        # policy from the critic: u = -1/2 R^-1 B^T dJ/dx,
+        # dJ/dx = [2 w1 x1 + w2 x2, w2 x1 + 2 w3 x2]
         g0 = 2 * w[0] * x[0] + w[1] * x[1]
         g1 = w[1] * x[0] + 2 * w[2] * x[1]
         mu = -0.5 * (B[0, 0] * g0 + B[1, 0] * g1) / R[0, 0]

@@ -112,7 +112,10 @@ class CompositeConfig:
 
 
 def peak_flow_currents(preset: Preset) -> np.ndarray:
-    """Currents that pass the trajectory's peak flow (H13): A_p |J|max |theta_dot|max / (K_q K_i)."""
+    """Currents that pass the trajectory's peak flow (H13).
+
+    A_p |J|max |theta_dot|max / (K_q K_i) per joint.
+    """
     act = ActuatorSet.from_preset(preset)
     coef = act.coef
     rate = np.array([1.5, 1.2, 0.5])
@@ -194,7 +197,8 @@ def composite_kernel(t, dt, theta, theta_dot, force, hinge, hinge_rate, ref, rig
         for j in range(3):
             accel[j] = thd_dd[j] + (0.0 if vel_source[j] else v[j])
     else:
-        # paper eq. 86: theta_r_dot = theta_d_dot + lambda (theta_d - theta), s = theta_r_dot - theta_dot
+        # paper eq. 86: theta_r_dot = theta_d_dot + lambda (theta_d - theta),
+        # s = theta_r_dot - theta_dot
         accel = np.empty(3)
         for j in range(3):
             s = thd_d[j] - asmc_lam[j] * e[j] - theta_dot[j]
