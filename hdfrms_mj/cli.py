@@ -129,6 +129,51 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def cmd_rig(args) -> int:
+    """The one-cylinder test rig (issue 8)."""
+    import numpy as np
+
+    from hdfrms_mj.outputs.files import atomic_write, ensure_writable_dir, write_json
+    from hdfrms_mj.tools import rig
+
+    spec = rig.load_rig(args.file)
+    dt = None
+    if args.dt is not None:
+        dt = _float(args.dt, "--dt")
+        if not dt > 0 or dt > spec.run["duration_s"]:
+            raise HdfrmsError(f"--dt {args.dt} must be positive and shorter than the run")
+    if args.reference and not spec.ideal:
+        raise HdfrmsError("--reference solves the ideal rig only: remove the optional effects")
+    out = ensure_writable_dir(args.out)
+    run = rig.simulate(spec, dt)
+    costs = rig.measure_costs(spec, dt)
+    summary = {"steps": run.steps, "dt_s": run.dt_s, "wall_time_s": run.wall_time_s,
+               "us_per_step": 1e6 * run.wall_time_s / run.steps, **costs}
+    summary["ratio_to_bare_plus_plugin"] = summary["us_per_step"] / (
+        costs["bare_us_per_step"] + costs["plugin_us_per_step"])
+    ref = None
+    if args.reference:
+        ref = rig.reference(spec, run.t)
+        summary["reference_wall_time_s"] = ref.wall_time_s
+        summary["max_angle_error_rad"] = float(np.abs(run.theta - ref.theta).max())
+        summary["max_pressure_error_pa"] = float(max(np.abs(run.p1 - ref.p1).max(),
+                                                     np.abs(run.p2 - ref.p2).max()))
+        atomic_write(out / "reference.npz", lambda p: np.savez(p, **ref.as_arrays()))
+    atomic_write(out / "rig.npz", lambda p: np.savez(p, **run.as_arrays()))
+    write_json(out / "rig.json", summary)
+    from hdfrms_mj.outputs.rig_plot import plot_rig
+
+    plot_rig(run, ref, out / "rig.png")
+    print(f"rig {spec.source}: {run.steps} steps of {run.dt_s:g} s in {run.wall_time_s:.2f} s "
+          f"({summary['us_per_step']:.1f} us/step; bare mj_step {costs['bare_us_per_step']:.1f}"
+          f" + plugin {costs['plugin_us_per_step']:.1f} us)")
+    if ref is not None:
+        print(f"  against the SciPy reference: angle {summary['max_angle_error_rad']:.2e} rad, "
+              f"pressure {summary['max_pressure_error_pa'] / 1e3:.2f} kPa (max)")
+    print(f"  wrote {out / 'rig.npz'}, {out / 'rig.json'}, {out / 'rig.png'}")
+    return 0
+
+
 def _check_output_file(path) -> None:
     """Fail early, before any work, if ``path`` cannot be written."""
     import os
@@ -159,6 +204,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--payload", default="600", help="payload mass in kg (default 600)")
     p.add_argument("--json", help="also write the report as JSON to this file")
     p.set_defaults(func=cmd_feasibility)
+
+    p = sub.add_parser("rig", help="one cylinder lifting one rigid boom, from a TOML file")
+    p.add_argument("file", help="rig description (see examples/rig_boom.toml)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--dt", help="time step in s (default: the file's [run] dt_s)")
+    p.add_argument("--reference", action="store_true",
+                   help="also solve the ideal equations with SciPy (Radau) and compare")
+    p.set_defaults(func=cmd_rig)
 
     p = sub.add_parser("validate", help="MuJoCo chain against the AMM and exact beam theory")
     _preset_arg(p)

@@ -21,6 +21,7 @@ from hdfrms_mj.plant.actuators import (
     F_BETA,
     F_FRICTION_ON,
     F_LEAKAGE_ON,
+    F_THETA,
     ActuatorSet,
 )
 from hdfrms_mj.plant.geometry import cylinder_length, moment_arm
@@ -166,6 +167,7 @@ def test_physical_volume_balance_closes(feasible):
     act = plant.actuators
     beta = act.fluid[F_BETA]
     flows = np.zeros((1, 3, 3))
+    start_flows = np.zeros((1, 3, 3))
     worst, scale = 0.0, 0.0
     for n in range(20000):  # 2 s
         t = n * H
@@ -173,13 +175,15 @@ def test_physical_volume_balance_closes(feasible):
                                 -0.04 * math.sin(4 * t + 1)]])
         p_old = plug.pressure.copy()
         y_old = plug.length.copy()
+        hydraulics_physical.chamber_flows(p_old, cur, act.coef, act.fluid, start_flows)
         plant.step(cur)
         hydraulics_physical.chamber_flows(plug.pressure, plug.current, act.coef, act.fluid, flows)
+        w = act.fluid[F_THETA]  # flows weighted (1 - w) at the start, w at the end of the step
         for j in range(3):
             row = act.coef[j]
             v1o, v2o = hydraulics_physical.volumes(y_old[0, j], row)
             v1n, v2n = hydraulics_physical.volumes(plug.length[0, j], row)
-            q1, q2, ql = flows[0, j]
+            q1, q2, ql = (1 - w) * start_flows[0, j] + w * flows[0, j]
             r1, r2 = plug.relief_flow[0, j]
             bal1 = (v1n - v1o) + v1n * (plug.pressure[0, j, 0] - p_old[0, j, 0]) / beta \
                 - H * (q1 - ql - r1)

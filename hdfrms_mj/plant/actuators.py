@@ -29,7 +29,7 @@ C_DIRECT = 8  # 1 for the direct-drive motor (J = 1), 0 for a cylinder
 C_KV = 9  # physical: C_d w sqrt(2 / rho) (m^2 / sqrt(Pa) ... per m of spool)
 C_KI = 10  # spool travel per ampere (m/A)
 C_LEAK = 11  # physical: internal leakage (m^3/(Pa s))
-C_V0 = 12  # physical: dead volume of each chamber (m^3)
+C_V0 = 12  # physical: dead volume of chamber 1 (m^3)
 C_VOL_AREA1 = 13  # physical: dV1/dy (A1 for a cylinder, 0 for the motor)
 C_VOL_AREA2 = 14  # physical: -dV2/dy
 C_YMIN = 15  # physical: length of the fully retracted cylinder (m)
@@ -37,7 +37,9 @@ C_YMAX = 16  # physical: fully extended
 C_VISC = 17  # physical: viscous friction (N s/m or N m s/rad)
 C_COUL = 18  # physical: Coulomb friction (N or N m)
 C_STRIB = 19  # physical: static minus Coulomb
-NCOEF = 20
+C_V0B = 20  # physical: dead volume of chamber 2 (m^3)
+C_FORCE_WEIGHT = 21  # physical: weight of the end-of-step pressure in the force applied
+NCOEF = 22
 
 # indices of ActuatorSet.fluid
 F_BETA = 0
@@ -52,7 +54,8 @@ F_LEAKAGE_ON = 8
 F_FRICTION_ON = 9
 F_RELIEF_ON = 10
 F_CAVITATION_ON = 11
-NFLUID = 12
+F_THETA = 12  # weight of the end-of-step flows (1: implicit Euler, 1/2: trapezoidal)
+NFLUID = 13
 
 MOTOR, CYL2, CYL3 = 0, 1, 2
 
@@ -86,8 +89,10 @@ class ActuatorSet:
         row[C_KV] = kv(mo.discharge_coefficient, mo.valve_width_m)
         row[C_KI] = mo.valve_gain_m_a
         row[C_LEAK] = mo.leakage_coeff_m3_pa_s
-        row[C_V0] = mo.port_volume_m3
+        row[C_V0] = row[C_V0B] = mo.port_volume_m3
         row[C_YMIN], row[C_YMAX] = -1e9, 1e9
+        # the motor's oil column reaches omega h = 6.6 (H2b): its force must be implicit
+        row[C_FORCE_WEIGHT] = 1.0
         row[C_VISC] = mo.viscous_friction_nms
         row[C_COUL] = mo.coulomb_friction_nm
         for j, cyl in ((CYL2, preset.cylinder2), (CYL3, preset.cylinder3)):
@@ -102,10 +107,13 @@ class ActuatorSet:
             row[C_KV] = kv(cyl.discharge_coefficient, cyl.valve_width_m)
             row[C_KI] = cyl.valve_gain_m_a
             row[C_LEAK] = cyl.leakage_coeff_m3_pa_s
-            row[C_V0] = cyl.dead_volume_m3
+            row[C_V0] = row[C_V0B] = cyl.dead_volume_m3
             row[C_VOL_AREA1], row[C_VOL_AREA2] = cyl.area1_m2, cyl.area2_m2
             row[C_YMAX] = cyl.extended_length_m
             row[C_YMIN] = row[C_YMAX] - cyl.stroke_m
+            # cylinder oil columns stay below omega h = 0.01 (H12e): the start-of-step force,
+            # staggered with MuJoCo's velocity update like leapfrog, is 6x more accurate
+            row[C_FORCE_WEIGHT] = 0.0
             row[C_VISC] = cyl.viscous_friction_ns_m
             row[C_COUL] = cyl.coulomb_friction_n
             row[C_STRIB] = cyl.stribeck_friction_n
@@ -122,6 +130,7 @@ class ActuatorSet:
         fluid[F_FRICTION_ON] = float(ph.friction)
         fluid[F_RELIEF_ON] = float(ph.relief)
         fluid[F_CAVITATION_ON] = float(ph.cavitation)
+        fluid[F_THETA] = 0.5  # trapezoidal flows: second order with the staggered force
         return cls(coef=coef, fluid=fluid)
 
     def capacity_per_moment_arm(self) -> np.ndarray:

@@ -57,7 +57,7 @@ def predict(force, theta, current, coef, h, out_force, out_damping, out_arm):
     """
     nb = force.shape[0]
     for b in range(nb):
-        for j in range(3):
+        for j in range(coef.shape[0]):
             i = current[b, j]
             ap = piston_area(coef, j, i)
             c = coef[j, C_STIFF]
@@ -80,7 +80,7 @@ def commit(predicted_force, damping, arm, theta_dot_new, force):
     """F+ = F* - d J dtheta+ (the force MuJoCo applied over the step); written to force."""
     nb = force.shape[0]
     for b in range(nb):
-        for j in range(3):
+        for j in range(force.shape[1]):
             force[b, j] = predicted_force[b, j] - damping[b, j] * arm[b, j] * theta_dot_new[b, j]
 
 
@@ -88,7 +88,7 @@ def commit(predicted_force, damping, arm, theta_dot_new, force):
 def load_pressure(force, current, coef, out):
     """P_L = F / A_p."""
     for b in range(force.shape[0]):
-        for j in range(3):
+        for j in range(coef.shape[0]):
             out[b, j] = force[b, j] / piston_area(coef, j, current[b, j])
 
 

@@ -47,6 +47,7 @@ from hdfrms_mj.plant.actuators import (
     C_AREA2,
     C_COUL,
     C_DIRECT,
+    C_FORCE_WEIGHT,
     C_KI,
     C_KV,
     C_LEAK,
@@ -55,6 +56,7 @@ from hdfrms_mj.plant.actuators import (
     C_OFFSET,
     C_STRIB,
     C_V0,
+    C_V0B,
     C_VISC,
     C_VOL_AREA1,
     C_VOL_AREA2,
@@ -72,6 +74,7 @@ from hdfrms_mj.plant.actuators import (
     F_STRIBECK_V,
     F_SUPPLY,
     F_TANK,
+    F_THETA,
 )
 from hdfrms_mj.plant.geometry import length_and_arm
 
@@ -81,7 +84,9 @@ NEWTON_ITERS = 30
 
 @njit(cache=True)
 def _root(dp: float, plam: float):
-    """r(dp) and dr/d(dp) of the regularised orifice law."""
+    """r(dp) and dr/d(dp) of the regularised orifice law (plam >= 1e-3 Pa: an ideal
+    orifice's infinite slope at dp = 0 has no Newton step)."""
+    plam = max(plam, 1e-3)
     s = dp * dp + plam * plam
     q = s**-0.25
     return dp * q, (0.5 * dp * dp + plam * plam) * s**-1.25
@@ -124,10 +129,10 @@ def volumes(y: float, coef_row):
     A rod pressed past its end stop (the stop is a stiff but not rigid MuJoCo limit) does not
     shrink a chamber below half its dead volume.
     """
-    v0 = coef_row[C_V0]
-    v1 = v0 + coef_row[C_VOL_AREA1] * (y - coef_row[C_YMIN])
-    v2 = v0 + coef_row[C_VOL_AREA2] * (coef_row[C_YMAX] - y)
-    return max(v1, 0.5 * v0), max(v2, 0.5 * v0)
+    v0a, v0b = coef_row[C_V0], coef_row[C_V0B]
+    v1 = v0a + coef_row[C_VOL_AREA1] * (y - coef_row[C_YMIN])
+    v2 = v0b + coef_row[C_VOL_AREA2] * (coef_row[C_YMAX] - y)
+    return max(v1, 0.5 * v0a), max(v2, 0.5 * v0b)
 
 
 @njit(cache=True)
@@ -137,7 +142,7 @@ def predict(pressure, theta, theta_dot, current, coef, fluid, h,
     beta = fluid[F_BETA]
     leak_on = fluid[F_LEAKAGE_ON]
     for b in range(pressure.shape[0]):
-        for j in range(3):
+        for j in range(coef.shape[0]):
             row = coef[j]
             y, arm = length_and_arm(theta[b, j], row[C_MOUNT_A], row[C_MOUNT_B],
                                     row[C_OFFSET], row[C_DIRECT])
@@ -147,10 +152,12 @@ def predict(pressure, theta, theta_dot, current, coef, fluid, h,
             ql = lk * (p1 - p2)
             v1, v2 = volumes(y, row)
             a1, a2 = row[C_AREA1], row[C_AREA2]
-            # [[g1 - dq1 + lk, -lk], [-lk, g2 - dq2 + lk]] delta = r0 + s ydot
-            m11 = v1 / (beta * h) - dq1 + lk
-            m22 = v2 / (beta * h) - dq2 + lk
-            m12 = -lk
+            # [[g1 - w dq1 + w lk, -w lk], [-w lk, g2 - w dq2 + w lk]] delta = r0 + s ydot,
+            # w the weight of the end-of-step flows (theta method)
+            wt = fluid[F_THETA]
+            m11 = v1 / (beta * h) - wt * dq1 + wt * lk
+            m22 = v2 / (beta * h) - wt * dq2 + wt * lk
+            m12 = -wt * lk
             det = m11 * m22 - m12 * m12
             r01, r02 = q1 - ql, q2 + ql
             s1, s2 = -a1, a2
@@ -170,42 +177,48 @@ def predict(pressure, theta, theta_dot, current, coef, fluid, h,
             v = arm * theta_dot[b, j]
             ff, dff = friction(v, row, fluid)
             dpos = max(dff, 0.0)
-            out_force[b, j] = a1 * (p1 + u1) - a2 * (p2 + u2) - (ff - dpos * v)
-            out_damping[b, j] = -(a1 * w1 - a2 * w2) + dpos
+            # the force over the step is (1 - wf) F(start) + wf F(end)
+            wf = row[C_FORCE_WEIGHT]
+            out_force[b, j] = a1 * (p1 + wf * u1) - a2 * (p2 + wf * u2) - (ff - dpos * v)
+            out_damping[b, j] = -wf * (a1 * w1 - a2 * w2) + dpos
             out_arm[b, j] = arm
             out_length[b, j] = y
 
 
 @njit(cache=True)
-def _chamber_residual(k: int, p, p_old, v_new, v_old, current, row, fluid, h, lk):
-    """Residual and slope of one chamber's discrete volume balance (m^3 over the step)."""
+def _chamber_residual(k: int, p, p_old, v_new, v_old, current, row, fluid, h, lk, q_start):
+    """Residual and slope of one chamber's discrete volume balance (m^3 over the step):
+    dV + V+ dp / beta = h [(1 - w) Q(start) + w Q(end)], Q the net valve and leakage inflow."""
     q1, dq1, q2, dq2 = port_flows(p[0], p[1], current, row, fluid)
     ql = lk * (p[0] - p[1])
     beta = fluid[F_BETA]
+    wt = fluid[F_THETA]
     if k == 0:
-        res = (v_new - v_old) + v_new * (p[0] - p_old) / beta - h * (q1 - ql)
-        return res, v_new / beta - h * dq1 + h * lk
-    res = (v_new - v_old) + v_new * (p[1] - p_old) / beta - h * (q2 + ql)
-    return res, v_new / beta - h * dq2 + h * lk
+        res = (v_new - v_old) + v_new * (p[0] - p_old) / beta \
+            - h * ((1.0 - wt) * q_start + wt * (q1 - ql))
+        return res, v_new / beta - h * wt * (dq1 - lk)
+    res = (v_new - v_old) + v_new * (p[1] - p_old) / beta \
+        - h * ((1.0 - wt) * q_start + wt * (q2 + ql))
+    return res, v_new / beta - h * wt * (dq2 - lk)
 
 
 @njit(cache=True)
-def _newton(p, fixed, p_old0, p_old1, v1n, v1o, v2n, v2o, cur, row, fluid, h, lk):
+def _newton(p, fixed, p_old0, p_old1, v1n, v1o, v2n, v2o, cur, row, fluid, h, lk, qs0, qs1):
     """Damped Newton on the two chamber balances (chambers in ``fixed`` held), in place.
 
     The orifice law is square-root-like away from dp = 0, where a full Newton step can
     overshoot into a 2-cycle; steps are halved until the residual, scaled to pressure by the
     fixed factor beta / V, drops.
     """
-    c01 = h * lk
+    c01 = h * lk * fluid[F_THETA]
     beta = fluid[F_BETA]
     w0, w1 = beta / v1n, beta / v2n
 
     def norm(r0, g0, r1, g1):
         return (0.0 if fixed[0] else abs(r0 * w0)) + (0.0 if fixed[1] else abs(r1 * w1))
 
-    r0, g0 = _chamber_residual(0, p, p_old0, v1n, v1o, cur, row, fluid, h, lk)
-    r1, g1 = _chamber_residual(1, p, p_old1, v2n, v2o, cur, row, fluid, h, lk)
+    r0, g0 = _chamber_residual(0, p, p_old0, v1n, v1o, cur, row, fluid, h, lk, qs0)
+    r1, g1 = _chamber_residual(1, p, p_old1, v2n, v2o, cur, row, fluid, h, lk, qs1)
     current_norm = norm(r0, g0, r1, g1)
     trial = np.empty(2)
     for _ in range(NEWTON_ITERS):
@@ -223,8 +236,8 @@ def _newton(p, fixed, p_old0, p_old1, v1n, v1o, v2n, v2o, cur, row, fluid, h, lk
         for _halving in range(40):
             trial[0] = p[0] + step * d0
             trial[1] = p[1] + step * d1
-            t0, s0 = _chamber_residual(0, trial, p_old0, v1n, v1o, cur, row, fluid, h, lk)
-            t1, s1 = _chamber_residual(1, trial, p_old1, v2n, v2o, cur, row, fluid, h, lk)
+            t0, s0 = _chamber_residual(0, trial, p_old0, v1n, v1o, cur, row, fluid, h, lk, qs0)
+            t1, s1 = _chamber_residual(1, trial, p_old1, v2n, v2o, cur, row, fluid, h, lk, qs1)
             trial_norm = norm(t0, s0, t1, s1)
             if trial_norm < current_norm:
                 break
@@ -247,7 +260,7 @@ def commit(pressure, length_old, theta_new, current, coef, fluid, h,
     p = np.empty(2)
     fixed = np.zeros(2, dtype=np.bool_)
     for b in range(pressure.shape[0]):
-        for j in range(3):
+        for j in range(coef.shape[0]):
             row = coef[j]
             lk = row[C_LEAK] * fluid[F_LEAKAGE_ON]
             y_new, _ = length_and_arm(theta_new[b, j], row[C_MOUNT_A], row[C_MOUNT_B],
@@ -259,8 +272,13 @@ def commit(pressure, length_old, theta_new, current, coef, fluid, h,
             fixed[0] = False
             fixed[1] = False
             cur = current[b, j]
+            # start-of-step net inflows (used when the flows are not fully implicit)
+            q1s, _, q2s, _ = port_flows(p_old0, p_old1, cur, row, fluid)
+            qs0 = q1s - lk * (p_old0 - p_old1)
+            qs1 = q2s + lk * (p_old0 - p_old1)
             for _attempt in range(3):
-                _newton(p, fixed, p_old0, p_old1, v1n, v1o, v2n, v2o, cur, row, fluid, h, lk)
+                _newton(p, fixed, p_old0, p_old1, v1n, v1o, v2n, v2o, cur, row, fluid, h, lk,
+                        qs0, qs1)
                 changed = False
                 for k in range(2):
                     if not fixed[k] and (p[k] > hi or p[k] < lo):
@@ -274,7 +292,7 @@ def commit(pressure, length_old, theta_new, current, coef, fluid, h,
                 if fixed[k]:
                     r, _ = _chamber_residual(k, p, p_old0 if k == 0 else p_old1,
                                              v1n if k == 0 else v2n, v1o if k == 0 else v2o,
-                                             cur, row, fluid, h, lk)
+                                             cur, row, fluid, h, lk, qs0 if k == 0 else qs1)
                     out_relief_flow[b, j, k] = -r / h
                 else:
                     out_relief_flow[b, j, k] = 0.0
@@ -287,7 +305,7 @@ def commit(pressure, length_old, theta_new, current, coef, fluid, h,
 def chamber_flows(pressure, current, coef, fluid, out):
     """Valve and leakage flows (B, 3, 3): Q1, Q2, Q_leak, for logs and balance checks."""
     for b in range(pressure.shape[0]):
-        for j in range(3):
+        for j in range(coef.shape[0]):
             p1, p2 = pressure[b, j, 0], pressure[b, j, 1]
             q1, _, q2, _ = port_flows(p1, p2, current[b, j], coef[j], fluid)
             out[b, j, 0] = q1

@@ -28,6 +28,7 @@ from hdfrms_mj.plant import hydraulics_paper, hydraulics_physical
 from hdfrms_mj.plant.actuators import (
     C_AREA1,
     C_AREA2,
+    C_DIRECT,
     C_KCT,
     C_KI,
     C_KQKI,
@@ -53,25 +54,29 @@ class HydraulicPlugin:
     """Hydraulic state and its coupling to B MuJoCo simulations of the arm."""
 
     def __init__(self, actuators: ActuatorSet, fidelity: str, batch: int, timestep: float,
-                 joint_qpos: np.ndarray, joint_dof: np.ndarray):
+                 joint_qpos: np.ndarray, joint_dof: np.ndarray, names=None):
         if fidelity not in FIDELITIES:
             raise HdfrmsError(f"fidelity '{fidelity}' must be one of {', '.join(FIDELITIES)}")
         self.actuators = actuators
         self.fidelity = fidelity
         self.batch = batch
         self.h = float(timestep)
+        n = actuators.coef.shape[0]
+        self.n = n
+        self.names = names or ["motor", "cylinder2", "cylinder3"][:n]
         q0, d0 = int(joint_qpos[0]), int(joint_dof[0])
-        if list(joint_qpos) != [q0, q0 + 1, q0 + 2] or list(joint_dof) != [d0, d0 + 1, d0 + 2]:
-            raise ValueError("theta1..3 must have consecutive qpos and dof addresses")
-        self._q = slice(q0, q0 + 3)
-        self._d = slice(d0, d0 + 3)
-        shape = (batch, 3)
+        if list(joint_qpos) != list(range(q0, q0 + n)) or list(joint_dof) != list(
+                range(d0, d0 + n)):
+            raise ValueError("the actuated joints must have consecutive qpos and dof addresses")
+        self._q = slice(q0, q0 + n)
+        self._d = slice(d0, d0 + n)
+        shape = (batch, n)
         self.current = np.zeros(shape)
         self.theta = np.zeros(shape)
         self.theta_dot = np.zeros(shape)
         self.force = np.zeros(shape)  # paper fidelity state: F = A_p P_L (N or N m)
-        self.pressure = np.zeros((batch, 3, 2))  # physical fidelity state (Pa)
-        self.relief_flow = np.zeros((batch, 3, 2))
+        self.pressure = np.zeros((batch, n, 2))  # physical fidelity state (Pa)
+        self.relief_flow = np.zeros((batch, n, 2))
         self.predicted_force = np.zeros(shape)
         self.damping = np.zeros(shape)
         self.arm = np.zeros(shape)
@@ -85,11 +90,12 @@ class HydraulicPlugin:
         """Hydraulic state that gives ``torque`` (B, 3) at rest at ``theta``; returns the
         holding currents (B, 3). Physical fidelity: p1 + p2 = P_s + P_t (the symmetric
         valve at rest) and A1 p1 - A2 p2 = tau / J; the current makes up the leakage."""
-        torque = np.asarray(torque, float).reshape(self.batch, 3)
-        theta = np.asarray(theta, float).reshape(self.batch, 3)
+        n = self.n
+        torque = np.asarray(torque, float).reshape(self.batch, n)
+        theta = np.asarray(theta, float).reshape(self.batch, n)
         coef, fluid = self.actuators.coef, self.actuators.fluid
-        arm = np.ones((self.batch, 3))
-        for j in (1, 2):
+        arm = np.ones((self.batch, n))
+        for j in self._cylinders():
             c = coef[j]
             arm[:, j] = moment_arm(theta[:, j], c[C_MOUNT_A], c[C_MOUNT_B], c[C_OFFSET])
         if np.any(np.abs(arm) < 1e-9):
@@ -123,15 +129,18 @@ class HydraulicPlugin:
     def holdable(self) -> np.ndarray:
         """(B, 3) bool: the equilibrium pressures lie between tank and supply (physical)."""
         if self.fidelity == PAPER:
-            return np.ones((self.batch, 3), bool)
+            return np.ones((self.batch, self.n), bool)
         fluid = self.actuators.fluid
         p = self.pressure
         return np.all((p >= fluid[F_TANK] - 1e-6) & (p <= fluid[F_SUPPLY] + 1e-6), axis=2)
 
+    def _cylinders(self):
+        return [j for j in range(self.n) if self.actuators.coef[j, C_DIRECT] < 0.5]
+
     def _update_lengths(self, theta):
         coef = self.actuators.coef
-        self.length[:, 0] = theta[:, 0]
-        for j in (1, 2):
+        self.length[:] = theta
+        for j in self._cylinders():
             c = coef[j]
             self.length[:, j] = cylinder_length(theta[:, j], c[C_MOUNT_A], c[C_MOUNT_B],
                                                 c[C_OFFSET])
@@ -181,7 +190,7 @@ class HydraulicPlugin:
             bad = np.argwhere(~np.isfinite(state.reshape(self.batch, -1)))[0]
             raise DivergenceError(
                 f"hydraulic state not finite at t = {time_s:.4f} s "
-                f"(simulation {bad[0]}, actuator {['motor', 'cylinder2', 'cylinder3'][bad[1] % 3]})"
+                f"(simulation {bad[0]}, actuator {self.names[bad[1] % self.n]})"
             )
 
     # ---- readings -------------------------------------------------------------------------
