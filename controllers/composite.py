@@ -47,7 +47,7 @@ from controllers.adp import (
 from controllers.lqr import lqr
 from controllers.measurement import Measurement, SinusoidReference
 from hdfrms_mj.design.amm import AssumedModeModel
-from hdfrms_mj.design.decomposition import fast_subsystem
+from hdfrms_mj.design.decomposition import fast_subsystem, peak_flow_currents
 from hdfrms_mj.design.modal import ModalEstimator
 from hdfrms_mj.design.rigid import rigid_dynamics, rigid_parameters
 from hdfrms_mj.errors import HdfrmsError
@@ -109,26 +109,6 @@ class CompositeConfig:
     rate_feedforward: float = 0.0  # feed the slow manifold's rate forward (0 = off)
     force_scale: float = 300.0  # F_ref = force_scale max(A1, A2) P_s (H14 normalisation)
     extra: dict = field(default_factory=dict)
-
-
-def peak_flow_currents(preset: Preset) -> np.ndarray:
-    """Currents that pass the trajectory's peak flow (H13).
-
-    A_p |J|max |theta_dot|max / (K_q K_i) per joint.
-    """
-    act = ActuatorSet.from_preset(preset)
-    coef = act.coef
-    rate = np.array([1.5, 1.2, 0.5])
-    theta = np.linspace(-1.2, 1.2, 241)
-    out = np.empty(3)
-    for j in range(3):
-        if coef[j, C_DIRECT] > 0.5:
-            arm = 1.0
-        else:
-            arm = max(abs(length_and_arm(t, coef[j, C_MOUNT_A], coef[j, C_MOUNT_B],
-                                         coef[j, C_OFFSET], 0.0)[1]) for t in theta)
-        out[j] = max(coef[j, C_AREA1], coef[j, C_AREA2]) * arm * rate[j] / coef[j, C_KQKI]
-    return out
 
 
 @njit(cache=True)

@@ -25,7 +25,7 @@ class PIDController:
     def __init__(self, preset: Preset, reference: SinusoidReference | None = None,
                  kp=(13.0, 16.0, 40.0), ki=(20.0, 20.0, 40.0), kd=(0.0, 0.0, 0.0),
                  dt: float = 1e-4):
-        from controllers.composite import peak_flow_currents
+        from hdfrms_mj.design.decomposition import peak_flow_currents
 
         self.reference = reference or SinusoidReference.paper()
         self.i_ref = peak_flow_currents(preset)

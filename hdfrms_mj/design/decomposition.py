@@ -49,7 +49,7 @@ from hdfrms_mj.plant.actuators import (
     C_STIFF,
     ActuatorSet,
 )
-from hdfrms_mj.plant.geometry import moment_arm
+from hdfrms_mj.plant.geometry import length_and_arm, moment_arm
 
 
 @dataclass(frozen=True)
@@ -137,3 +137,23 @@ def fast_subsystem(amm: AssumedModeModel, preset: Preset, theta) -> FastSubsyste
     w2 = np.linalg.eigvals(D4 @ amm.K).real
     return FastSubsystem(A_k=A_k, B_k=B_k, eps2=1.0 / float(np.min(np.diag(amm.K))),
                          omega1=math.sqrt(float(np.min(w2))))
+
+
+def peak_flow_currents(preset: Preset) -> np.ndarray:
+    """Currents that pass the trajectory's peak flow (H13).
+
+    A_p |J|max |theta_dot|max / (K_q K_i) per joint.
+    """
+    act = ActuatorSet.from_preset(preset)
+    coef = act.coef
+    rate = np.array([1.5, 1.2, 0.5])
+    theta = np.linspace(-1.2, 1.2, 241)
+    out = np.empty(3)
+    for j in range(3):
+        if coef[j, C_DIRECT] > 0.5:
+            arm = 1.0
+        else:
+            arm = max(abs(length_and_arm(t, coef[j, C_MOUNT_A], coef[j, C_MOUNT_B],
+                                         coef[j, C_OFFSET], 0.0)[1]) for t in theta)
+        out[j] = max(coef[j, C_AREA1], coef[j, C_AREA2]) * arm * rate[j] / coef[j, C_KQKI]
+    return out

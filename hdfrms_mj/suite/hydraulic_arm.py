@@ -1,0 +1,290 @@
+"""Hydraulic flexible arm domain, written the way dm_control writes its suite domains.
+
+The MJCF is generated from a preset (``hdfrms_mj.plant.model.build_xml``); the hydraulic
+plugin advances inside every physics substep (0.1 ms), the agent acts every control step
+(10 substeps = 1 ms).
+
+Action (3,), in [-1, 1]: the normalised valve currents, I = a I_max with I_max twice the
+current that passes the paper trajectory's peak flow (``controllers`` H13 scaling). Values
+outside [-1, 1] are clipped.
+
+Observations (all float64):
+
+| key | shape | meaning |
+|---|---|---|
+| joint_angles | 3 | theta1..3 (rad) |
+| joint_rates | 3 | (rad/s) |
+| load_pressures | 3 | load pressure / supply pressure (-) |
+| modal | 4 | link-3 modal coordinates q1, q2 (cm of tip deflection) and rates (cm/s), from the strain gauges |
+| reference | 6 | desired angles and rates (track tasks) |
+| target_offset | 3 | target minus tip position (m) (reach) |
+
+Rewards lie in [0, 1] (``rewards.tolerance``). Fidelity ``physical`` (default, preset
+``feasible``, which can hold 600 kg) or ``paper`` through ``task_kwargs``.
+"""
+
+from __future__ import annotations
+
+import collections
+
+import mujoco as mj
+import numpy as np
+from dm_control import mujoco
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_control.utils import containers, rewards
+from dm_env import specs
+
+from hdfrms_mj.design.amm import make_basis
+from hdfrms_mj.design.decomposition import peak_flow_currents
+from hdfrms_mj.design.feasibility import paper_trajectory
+from hdfrms_mj.design.modal import ModalEstimator
+from hdfrms_mj.params import load_preset
+from hdfrms_mj.plant.actuators import ActuatorSet
+from hdfrms_mj.plant.model import ArmModel, build
+from hdfrms_mj.plant.payload import PayloadDriver, PayloadSchedule
+from hdfrms_mj.plant.plant import holding_torques, static_hinge_angles
+from hdfrms_mj.plant.plugin import HydraulicPlugin
+
+_DEFAULT_TIME_LIMIT = 10.0
+_CONTROL_TIMESTEP = 1e-3
+_SEGMENTS = 8
+_TRACK_BOUND = 0.02  # rad
+SUITE = containers.TaggedTasks()
+
+
+def get_model(preset_name: str = "feasible", segments: int = _SEGMENTS,
+              fidelity: str = "physical") -> ArmModel:
+    """The compiled arm (for addresses) and its MJCF."""
+    preset = load_preset(preset_name)
+    return build(preset, segments, 0.0,
+                 end_stops=fidelity == "physical" and preset.physical.end_stops)
+
+
+def _environment(task, preset, fidelity, time_limit, environment_kwargs):
+    arm = get_model(preset, fidelity=fidelity)
+    physics = Physics.from_xml_string(arm.xml)
+    physics.attach(arm, load_preset(preset), fidelity)
+    environment_kwargs = dict(environment_kwargs or {})
+    environment_kwargs.setdefault("control_timestep", _CONTROL_TIMESTEP)
+    return control.Environment(physics, task, time_limit=time_limit, **environment_kwargs)
+
+
+@SUITE.add("benchmarking")
+def track(time_limit=_DEFAULT_TIME_LIMIT, random=None, fidelity="physical",
+          preset="feasible", environment_kwargs=None):
+    """Track the paper's trajectory with a payload drawn per episode (0-600 kg)."""
+    return _environment(Track(random=random), preset, fidelity, time_limit, environment_kwargs)
+
+
+@SUITE.add("benchmarking")
+def track_payload_change(time_limit=_DEFAULT_TIME_LIMIT, random=None, fidelity="physical",
+                         preset="feasible", environment_kwargs=None):
+    """Track the trajectory while the payload drops or ramps during the episode."""
+    return _environment(Track(random=random, payload_change=True), preset, fidelity,
+                        time_limit, environment_kwargs)
+
+
+@SUITE.add("benchmarking")
+def suppress_vibration(time_limit=5.0, random=None, fidelity="physical", preset="feasible",
+                       environment_kwargs=None):
+    """Settle link 3 after a deflected start while holding the pose."""
+    return _environment(SuppressVibration(random=random), preset, fidelity, time_limit,
+                        environment_kwargs)
+
+
+@SUITE.add("benchmarking")
+def reach(time_limit=5.0, random=None, fidelity="physical", preset="feasible",
+          environment_kwargs=None):
+    """Bring the tip to a random target."""
+    return _environment(Reach(random=random), preset, fidelity, time_limit, environment_kwargs)
+
+
+class Physics(mujoco.Physics):
+    """The arm with its hydraulic plugin in every substep."""
+
+    def attach(self, arm: ArmModel, preset, fidelity: str) -> None:
+        self._arm = arm
+        self._preset = preset
+        self._fidelity = fidelity
+        self._plugin = HydraulicPlugin(ActuatorSet.from_preset(preset), fidelity, 1,
+                                       self.model.opt.timestep, arm.joint_qpos, arm.joint_dof)
+        self._i_max = 2.0 * peak_flow_currents(preset)
+        self._current = np.zeros((1, 3))
+        self._payload = PayloadDriver(self.model.ptr, PayloadSchedule.constant(0.0))
+        self._estimator = ModalEstimator(make_basis("clamped_loaded", preset, 0.0),
+                                         preset.mechanism.link3_length_m, arm.segments)
+        self._hq = slice(int(arm.hinge_qpos[0]), int(arm.hinge_qpos[-1]) + 1)
+        self._hd = slice(int(arm.hinge_dof[0]), int(arm.hinge_dof[-1]) + 1)
+
+    # ---- actuation ------------------------------------------------------------------------
+    def set_valve_command(self, action) -> None:
+        """Normalised currents in [-1, 1] (clipped)."""
+        self._current[0] = np.clip(action, -1.0, 1.0) * self._i_max
+
+    def set_payload(self, schedule: PayloadSchedule) -> None:
+        self._payload.schedule = schedule
+        self._payload._applied = None
+        self._payload.update(self.data.time)
+
+    def step(self, nstep: int = 1) -> None:
+        with self.check_invalid_state():
+            model, data = self.model.ptr, self.data.ptr
+            for _ in range(nstep):
+                self._payload.update(data.time)
+                self._plugin.before_step([model], [data], self._current)
+                mj.mj_step(model, data)
+                self._plugin.after_step([data])
+            mj.mj_kinematics(model, data)
+
+    def settle(self, theta, hinge=None) -> None:
+        """Rest at joint angles theta, the link at its static deflection (or ``hinge``), and
+        the hydraulics holding the pose; the command that holds it becomes the action 0."""
+        model = self.model.ptr
+        data = self.data.ptr
+        phi = static_hinge_angles(self._arm, model, theta) if hinge is None else hinge
+        data.qpos[:] = 0
+        data.qvel[:] = 0
+        data.qpos[self._arm.joint_qpos] = theta
+        data.qpos[self._arm.hinge_qpos] = phi
+        torque = holding_torques(self._arm, model, theta, phi)
+        self._plugin.set_equilibrium(torque[None], np.asarray(theta, float)[None])
+        self._current[:] = 0.0
+        mj.mj_forward(model, data)
+
+    # ---- readers ----------------------------------------------------------------------------
+    def joint_angles(self) -> np.ndarray:
+        return self.data.qpos[self._arm.joint_qpos].copy()
+
+    def joint_rates(self) -> np.ndarray:
+        return self.data.qvel[self._arm.joint_dof].copy()
+
+    def load_pressures(self) -> np.ndarray:
+        return self._plugin.load_pressure[0] / self._preset.fluid.supply_pa
+
+    def modal_readings(self) -> np.ndarray:
+        q, qd = self._estimator.estimate(self.data.qpos[self._hq], self.data.qvel[self._hd])
+        return 100.0 * np.concatenate([q, qd])
+
+    def tip_position(self) -> np.ndarray:
+        return self.data.site_xpos[self._arm.tip_site].copy()
+
+    def payload_mass(self) -> float:
+        return float(self._payload.mass_kg)
+
+
+class _ArmTask(base.Task):
+    """Common action handling."""
+
+    def action_spec(self, physics):
+        return specs.BoundedArray((3,), np.float64, -np.ones(3), np.ones(3), name="valves")
+
+    def before_step(self, action, physics):
+        physics.set_valve_command(action)
+
+
+class Track(_ArmTask):
+    """Follow theta_d(t) of the paper; reward: mean tolerance of the joint errors."""
+
+    def __init__(self, random=None, payload_change=False):
+        self._payload_change = payload_change
+        super().__init__(random=random)
+
+    def initialize_episode(self, physics):
+        mass = float(self.random.uniform(0.0, 600.0))
+        if self._payload_change:
+            at = float(self.random.uniform(1.0, 5.0))
+            final = float(self.random.uniform(0.0, mass))
+            schedule = (PayloadSchedule.step(mass, final, at) if self.random.uniform() < 0.5
+                        else PayloadSchedule.ramp(mass, final, at, at + 2.0))
+        else:
+            schedule = PayloadSchedule.constant(mass)
+        physics.set_payload(schedule)
+        theta0 = paper_trajectory(0.0)[0] + self.random.uniform(-0.1, 0.1, 3)
+        physics.settle(theta0)
+        super().initialize_episode(physics)
+
+    def reference(self, physics):
+        th, rate, _ = paper_trajectory(physics.data.time)
+        return th, rate
+
+    def get_observation(self, physics):
+        th, rate = self.reference(physics)
+        obs = collections.OrderedDict()
+        obs["joint_angles"] = physics.joint_angles()
+        obs["joint_rates"] = physics.joint_rates()
+        obs["load_pressures"] = physics.load_pressures()
+        obs["modal"] = physics.modal_readings()
+        obs["reference"] = np.concatenate([th, rate])
+        return obs
+
+    def get_reward(self, physics):
+        th, _ = self.reference(physics)
+        err = np.abs(physics.joint_angles() - th)
+        return float(np.mean(rewards.tolerance(err, bounds=(0, _TRACK_BOUND), margin=0.3,
+                                               sigmoid="gaussian")))
+
+
+class SuppressVibration(_ArmTask):
+    """Hold a random pose while the link rings down from a deflected start."""
+
+    def __init__(self, random=None):
+        self._pose = np.zeros(3)
+        super().__init__(random=random)
+
+    def initialize_episode(self, physics):
+        physics.set_payload(PayloadSchedule.constant(float(self.random.uniform(0, 600))))
+        self._pose = np.array([self.random.uniform(-0.5, 0.5), self.random.uniform(0.2, 0.8),
+                               self.random.uniform(-0.4, 0.4)])
+        physics.settle(self._pose)
+        hinge = physics.data.qpos[physics._hq].copy()
+        kick = self.random.uniform(0.5, 1.0) * 2e-3 * np.linspace(1.0, 0.2, hinge.size)
+        physics.settle(self._pose, hinge + kick)
+        super().initialize_episode(physics)
+
+    def get_observation(self, physics):
+        obs = collections.OrderedDict()
+        obs["joint_angles"] = physics.joint_angles()
+        obs["joint_rates"] = physics.joint_rates()
+        obs["load_pressures"] = physics.load_pressures()
+        obs["modal"] = physics.modal_readings()
+        return obs
+
+    def get_reward(self, physics):
+        modal = physics.modal_readings()
+        still = rewards.tolerance(np.linalg.norm(modal[:2]), bounds=(0, 0.2), margin=2.0)
+        hold = np.mean(rewards.tolerance(np.abs(physics.joint_angles() - self._pose),
+                                         bounds=(0, _TRACK_BOUND), margin=0.3))
+        return float(still * hold)
+
+
+class Reach(_ArmTask):
+    """Bring the tip within 0.2 m of a random target."""
+
+    def __init__(self, random=None):
+        self._target = np.zeros(3)
+        super().__init__(random=random)
+
+    def initialize_episode(self, physics):
+        physics.set_payload(PayloadSchedule.constant(float(self.random.uniform(0, 300))))
+        physics.settle(np.array([0.0, 0.4, 0.3]) + self.random.uniform(-0.1, 0.1, 3))
+        goal = np.array([self.random.uniform(-0.8, 0.8), self.random.uniform(0.1, 0.9),
+                         self.random.uniform(-0.4, 0.6)])
+        probe = mj.MjData(physics.model.ptr)
+        probe.qpos[physics._arm.joint_qpos] = goal
+        mj.mj_kinematics(physics.model.ptr, probe)
+        self._target = probe.site_xpos[physics._arm.tip_site].copy()
+        super().initialize_episode(physics)
+
+    def get_observation(self, physics):
+        obs = collections.OrderedDict()
+        obs["joint_angles"] = physics.joint_angles()
+        obs["joint_rates"] = physics.joint_rates()
+        obs["load_pressures"] = physics.load_pressures()
+        obs["modal"] = physics.modal_readings()
+        obs["target_offset"] = self._target - physics.tip_position()
+        return obs
+
+    def get_reward(self, physics):
+        distance = np.linalg.norm(self._target - physics.tip_position())
+        return float(rewards.tolerance(distance, bounds=(0, 0.2), margin=2.0))
