@@ -15,7 +15,7 @@ Observations (all float64):
 | joint_angles | 3 | theta1..3 (rad) |
 | joint_rates | 3 | (rad/s) |
 | load_pressures | 3 | load pressure / supply pressure (-) |
-| modal | 4 | link-3 modal coordinates q1, q2 (cm of tip deflection) and rates (cm/s), from the strain gauges |
+| modal | 4 | link-3 modal q1, q2 (cm of tip deflection), rates (cm/s); strain gauges |
 | reference | 6 | desired angles and rates (track tasks) |
 | target_offset | 3 | target minus tip position (m) (reach) |
 
