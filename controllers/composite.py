@@ -104,6 +104,7 @@ class CompositeConfig:
     asmc_eps: tuple = ASMC_EPS
     asmc_lambda: tuple = ASMC_LAMBDA
     asmc_upsilon: tuple = ASMC_UPSILON
+    decouple: bool = False  # feedback through the diagonal of M1 only (collocated)
     pinv_feedforward: float = 1.0  # feed the rate of J / (J^2 + delta^2) forward (H3)
     start_blend_s: float = 0.3  # reference blend from the initial state (0 = off)
     rate_feedforward: float = 0.0  # feed the slow manifold's rate forward (0 = off)
@@ -125,7 +126,7 @@ def composite_kernel(t, dt, theta, theta_dot, force, hinge, hinge_rate, ref, rig
                      learn, asmc_eps, asmc_lam, asmc_ups, psi_hat,
                      vib_on, gains, pinv, q_ref, omega_ref, i_ref,
                      f_hat, acc, prev_rate, tau_acc, last_current, prev_target, target_rate,
-                     first, rate_ff, vel_source, k2, blend_tau, start_gap, pinv_ff,
+                     first, rate_ff, vel_source, k2, blend_tau, start_gap, pinv_ff, decouple,
                      out_parts, out_total, out_q, out_diag, scratch_m, scratch_h, scratch_g, grad,
                      eta):
     """One step of the composite law; see the module docstring. Writes out_parts (3, 3):
@@ -202,7 +203,12 @@ def composite_kernel(t, dt, theta, theta_dot, force, hinge, hinge_rate, ref, rig
     for j in range(3):
         tau_d = scratch_h[j] + scratch_g[j]
         for k in range(3):
-            tau_d += scratch_m[j, k] * accel[k]
+            if decouple and k != j:
+                # feedback through the joint's own inertia only: collocated, hence passive
+                # on the flexible link; the coupling keeps the feedforward part
+                tau_d += scratch_m[j, k] * (accel[k] - (accel[k] - thd_dd[k]))
+            else:
+                tau_d += scratch_m[j, k] * accel[k]
         _, arm = length_and_arm(theta[j], coef[j, C_MOUNT_A], coef[j, C_MOUNT_B],
                                 coef[j, C_OFFSET], coef[j, C_DIRECT])
         pinv_rate = 0.0
@@ -386,7 +392,7 @@ class CompositeController:
             self.i_ref, self.f_hat, self.acc, self.prev_rate, cfg.accel_filter_s,
             self.last_current, self.prev_target, self.target_rate, self.steps == 0,
             cfg.rate_feedforward, self.velocity_source, self._k2, cfg.start_blend_s,
-            self.start_gap, cfg.pinv_feedforward,
+            self.start_gap, cfg.pinv_feedforward, cfg.decouple,
             self.parts, self.current, self.modal, self.diagnostics, mm, hh, gg, grad, eta)
         self.steps += 1
         return self.current
