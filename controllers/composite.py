@@ -127,6 +127,7 @@ def composite_kernel(t, dt, theta, theta_dot, force, hinge, hinge_rate, ref, rig
                      vib_on, gains, pinv, q_ref, omega_ref, i_ref,
                      f_hat, acc, prev_rate, tau_acc, last_current, prev_target, target_rate,
                      first, rate_ff, vel_source, k2, blend_tau, start_gap, pinv_ff, decouple,
+                     q_static,
                      out_parts, out_total, out_q, out_diag, scratch_m, scratch_h, scratch_g, grad,
                      eta):
     """One step of the composite law; see the module docstring. Writes out_parts (3, 3):
@@ -198,7 +199,7 @@ def composite_kernel(t, dt, theta, theta_dot, force, hinge, hinge_rate, ref, rig
         qd0 += pinv[0, i] * hinge_rate[i]
         qd1 += pinv[1, i] * hinge_rate[i]
     out_q[0], out_q[1], out_q[2], out_q[3] = q0, q1, qd0, qd1
-    x0, x1 = q0 / q_ref, q1 / q_ref
+    x0, x1 = (q0 - q_static[0]) / q_ref, (q1 - q_static[1]) / q_ref
     x2, x3 = qd0 / (q_ref * omega_ref), qd1 / (q_ref * omega_ref)
     for j in range(3):
         tau_d = scratch_h[j] + scratch_g[j]
@@ -301,6 +302,7 @@ class CompositeController:
         self.q_sfs = np.diag(cfg.q_sfs)
         self.r_sfs = np.diag(cfg.r_sfs)
         self.omega_ref = 2 * math.pi * self.amm.linear_frequencies_hz(True)[0]
+        self.i_vib = self._vibration_current_scale()
         self.parts = np.zeros((3, 3))
         self.current = np.zeros(3)
         self.modal = np.zeros(4)
@@ -333,8 +335,17 @@ class CompositeController:
         A[2:, :2] /= w * w  # -D4 K / omega^2 on normalised states
         A[:2, 2:] = np.eye(2)
         B = np.zeros((4, 3))
-        B[2:, :] = fs.B_k[2:, :] * self.i_ref / (w * w * Q_REF_M)
+        B[2:, :] = fs.B_k[2:, :] * self.i_vib / (w * w * Q_REF_M)
         return lqr(A, B, self.q_sfs, self.r_sfs), A, B
+
+    def _vibration_current_scale(self) -> np.ndarray:
+        """Current per unit SFS input (H13): the current that accelerates the modes by
+        omega1^2 q_ref at a nominal pose, so that B is O(1) and the paper's Q and R give
+        closed-loop poles of the order of omega1 (the steady gain of H12d is 1e5 larger)."""
+        fs = fast_subsystem(self.amm, self.preset, np.array([0.0, 0.5, 0.5]))
+        per_amp = np.abs(fs.B_k[2:, :]).max(axis=0) / (self.omega_ref**2 * Q_REF_M)
+        with np.errstate(divide="ignore"):
+            return np.where(per_amp > 0, 1.0 / per_amp, 0.0)
 
     def _schedule(self, theta) -> None:
         try:
@@ -343,6 +354,10 @@ class CompositeController:
             return  # not stabilisable here (both cylinders at J = 0): keep the last gains
         self.gains[:] = design.K
         self.last_design = design
+        # the SFS state is the deviation from the quasi-static deflection under gravity
+        x = np.zeros(5)
+        x[:3] = theta
+        self.q_static[:] = -np.linalg.solve(self.amm.K, self.amm.gravity(x)[3:])
 
     # ---- run ---------------------------------------------------------------------------------
     def reset(self, theta0=None) -> None:
@@ -356,6 +371,7 @@ class CompositeController:
         self.prev_target = np.zeros(3)
         self.target_rate = np.zeros(3)
         self.gains = np.zeros((3, 4))
+        self.q_static = np.zeros(2)
         self.steps = 0
         self.start_gap = np.zeros((2, 3))
         if theta0 is not None:
@@ -389,10 +405,10 @@ class CompositeController:
             self.critic.w_low, self.critic.w_high, self._qd, self._rd, self.critic.alpha,
             cfg.learn, self._aeps, self._alam, self._aups, self.psi_hat,
             cfg.vibration, self.gains, self.estimator.pinv, Q_REF_M, self.omega_ref,
-            self.i_ref, self.f_hat, self.acc, self.prev_rate, cfg.accel_filter_s,
+            self.i_vib, self.f_hat, self.acc, self.prev_rate, cfg.accel_filter_s,
             self.last_current, self.prev_target, self.target_rate, self.steps == 0,
             cfg.rate_feedforward, self.velocity_source, self._k2, cfg.start_blend_s,
-            self.start_gap, cfg.pinv_feedforward, cfg.decouple,
+            self.start_gap, cfg.pinv_feedforward, cfg.decouple, self.q_static,
             self.parts, self.current, self.modal, self.diagnostics, mm, hh, gg, grad, eta)
         self.steps += 1
         return self.current
