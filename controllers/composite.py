@@ -7,7 +7,7 @@ Each 0.1 ms step, from measurements only (:class:`controllers.measurement.Measur
    joint torque tau_d = M1 (theta_dd_d + v) + h1 + G1 (rigid designer model at the measured
    state, :mod:`hdfrms_mj.design.rigid`), the actuator force through the damped
    pseudo-inverse of the moment arm F_d = J tau_d / (J^2 + delta^2) (hazard H3: regular at
-   J = 0, where the joint cannot be driven; delta = 0.001 m), and the current that puts the
+   J = 0, where the joint cannot be driven; delta = 0.005 m), and the current that puts the
    slow hydraulic manifold there, I_s2 = ((K_c + C_tm) F_d + A_p^2 J theta_dot) / (A_p K_q K_i).
    This is g+(x) of the paper with g and f taken at the measured x rather than x_d (near a
    crossing g(x_d) and g(x) can have opposite signs, H3).
@@ -87,8 +87,10 @@ class CompositeConfig:
     omega: tuple = (20.0, 20.0, 20.0)  # ADP closed-loop bandwidth per joint (rad/s)
     learn: bool = True
     alpha: float = 0.02
-    w0: tuple = (1.4, 1.7, 0.6, 1.3, 0.4, 1.9, 0.8, 0.9)
-    delta_m: float = 0.001  # damped pseudo-inverse of J (H3)
+    # the paper's w0 on the six eigen-features; the two coupling features (not the paper's)
+    # start at their ideal 0: coupling feedback breaks collocation on the flexible link
+    w0: tuple = (1.4, 1.7, 0.6, 1.3, 0.4, 1.9, 0.0, 0.0)
+    delta_m: float = 0.005  # damped pseudo-inverse of J (H3)
     xi: tuple = PAPER_XI
     lam: tuple = PAPER_LAMBDA
     phi: float = PAPER_PHI
@@ -98,13 +100,13 @@ class CompositeConfig:
     q_sfs: tuple = PAPER_Q_SFS
     r_sfs: tuple = PAPER_R_SFS
     basis: str = "clamped_loaded"  # designer's AMM basis for the SFS and the estimator
-    schedule_every: int = 100  # steps between LQR gain updates (10 ms)
+    schedule_every: int = 500  # steps between LQR gain updates (50 ms)
     accel_filter_s: float = 0.002
     current_ref_a: tuple | None = None  # current scaling (H13); None: peak-flow currents
     asmc_eps: tuple = ASMC_EPS
     asmc_lambda: tuple = ASMC_LAMBDA
     asmc_upsilon: tuple = ASMC_UPSILON
-    decouple: bool = False  # feedback through the diagonal of M1 only (collocated)
+    decouple: bool = True  # feedback through the diagonal of M1 only (collocated)
     pinv_feedforward: float = 1.0  # feed the rate of J / (J^2 + delta^2) forward (H3)
     start_blend_s: float = 0.3  # reference blend from the initial state (0 = off)
     rate_feedforward: float = 0.0  # feed the slow manifold's rate forward (0 = off)

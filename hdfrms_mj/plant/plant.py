@@ -83,7 +83,8 @@ class Plant:
                                       self.arm.joint_qpos, self.arm.joint_dof)
         self.dt = float(self.arm.model.opt.timestep)
         self.steps = 0
-        self._bad_qacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        self._bad = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADCTRL),
+                     int(mujoco.mjtWarning.mjWARN_BADQVEL))
 
     @property
     def time(self) -> float:
@@ -124,13 +125,15 @@ class Plant:
 
     def _check(self, t: float) -> None:
         for b, data in enumerate(self.datas):
-            if data.warning[self._bad_qacc].number or not math.isfinite(data.qvel.sum()):
+            bad = [k for k in self._bad if data.warning[k].number]
+            if bad or not math.isfinite(data.qvel.sum()):
                 v = data.qvel[self.arm.joint_dof]
                 where = JOINTS[int(np.argmax(~np.isfinite(v)))] if not np.all(
                     np.isfinite(v)) else "link 3"
+                what = "actuator force" if bad == [self._bad[1]] else "acceleration"
                 raise DivergenceError(
                     f"simulation {b} diverged at t = {t:.4f} s (step {self.steps}): "
-                    f"non-finite acceleration at {where}"
+                    f"non-finite or huge {what} at {where}"
                 )
         self.plugin.check(t)
 

@@ -47,6 +47,7 @@ from hdfrms_mj.plant.geometry import cylinder_length, moment_arm
 
 PAPER = "paper"
 PHYSICAL = "physical"
+MAX_PAPER_PRESSURE_PA = 1e10
 FIDELITIES = (PAPER, PHYSICAL)
 
 
@@ -84,6 +85,7 @@ class HydraulicPlugin:
         self.length_new = np.zeros(shape)
         self.torque = np.zeros(shape)  # joint torque applied over the last step (N m)
         self._lp = np.zeros(shape)
+        self._checks = 0
 
     # ---- state ------------------------------------------------------------------------
     def set_equilibrium(self, torque: np.ndarray, theta: np.ndarray) -> np.ndarray:
@@ -184,7 +186,9 @@ class HydraulicPlugin:
             self.length[:] = self.length_new
 
     def check(self, time_s: float) -> None:
-        """Raise DivergenceError if the hydraulic state is not finite."""
+        """Raise DivergenceError if the hydraulic state is not finite, or (paper fidelity,
+        which has no pressure limit) if a load pressure exceeds 10 GPa, far outside any
+        physical range."""
         state = self.force if self.fidelity == PAPER else self.pressure
         if not math.isfinite(float(state.sum())):
             bad = np.argwhere(~np.isfinite(state.reshape(self.batch, -1)))[0]
@@ -192,6 +196,14 @@ class HydraulicPlugin:
                 f"hydraulic state not finite at t = {time_s:.4f} s "
                 f"(simulation {bad[0]}, actuator {self.names[bad[1] % self.n]})"
             )
+        self._checks += 1
+        if self.fidelity == PAPER and self._checks % 50 == 0:
+            lp = np.abs(self.load_pressure)
+            if lp.max() > MAX_PAPER_PRESSURE_PA:
+                b, j = np.unravel_index(int(np.argmax(lp)), lp.shape)
+                raise DivergenceError(
+                    f"load pressure {lp[b, j] / 1e6:.3g} MPa at t = {time_s:.4f} s "
+                    f"(simulation {b}, actuator {self.names[j]}): outside any physical range")
 
     # ---- readings -------------------------------------------------------------------------
     @property
