@@ -330,15 +330,34 @@ class CompositeController:
 
     # ---- design (pure) -----------------------------------------------------------------------
     def design_vibration(self, theta) -> tuple:
-        """LQR of the normalised SFS at pose theta: (design, A, B) in sigma2 = omega1 t."""
+        """LQR of the normalised SFS at pose theta: (design, A, B) in sigma2 = omega t, omega
+        the slowest SFS mode at this pose.
+
+        The states are the modal coordinates of D4 K itself (q = V xi, normalised to a 1 cm
+        tip deflection and omega1), so A is block-diagonal and the Riccati equation is well
+        conditioned; the gain returned acts on [q / q_ref, q_dot / (q_ref omega1)].
+        """
         fs = fast_subsystem(self.amm, self.preset, theta)
-        w = self.omega_ref
-        A = fs.A_k.copy()
-        A[2:, :2] /= w * w  # -D4 K / omega^2 on normalised states
+        # fast time: the slowest mode of the SFS at this pose, sigma2 = omega t (H8)
+        w = math.sqrt(max(np.linalg.eigvals(-fs.A_k[2:, :2]).real.min(), 1e-6))
+        stiff = -fs.A_k[2:, :2] / (w * w)  # D4 K / omega^2
+        lam, vec = np.linalg.eig(stiff)
+        order = np.argsort(lam.real)
+        lam, vec = lam.real[order], vec.real[:, order]
+        vec /= np.abs(vec).max(axis=0)
+        vinv = np.linalg.inv(vec)
+        A = np.zeros((4, 4))
         A[:2, 2:] = np.eye(2)
+        A[2:, :2] = -np.diag(lam)
         B = np.zeros((4, 3))
-        B[2:, :] = fs.B_k[2:, :] * self.i_vib / (w * w * Q_REF_M)
-        return lqr(A, B, self.q_sfs, self.r_sfs), A, B
+        B[2:, :] = vinv @ fs.B_k[2:, :] * self.i_vib / (w * w * Q_REF_M)
+        design = lqr(A, B, self.q_sfs, self.r_sfs)
+        to_modal = np.zeros((4, 4))
+        to_modal[:2, :2] = vinv
+        # the kernel normalises rates by omega_ref, the design by this pose's omega
+        to_modal[2:, 2:] = vinv * (self.omega_ref / w)
+        self._last_gain_q = design.K @ to_modal
+        return design, A, B
 
     def _vibration_current_scale(self) -> np.ndarray:
         """Current per unit SFS input (H13): the current that accelerates the modes by
@@ -354,7 +373,7 @@ class CompositeController:
             design, _, _ = self.design_vibration(theta)
         except (np.linalg.LinAlgError, ValueError):
             return  # not stabilisable here (both cylinders at J = 0): keep the last gains
-        self.gains[:] = design.K
+        self.gains[:] = self._last_gain_q
         self.last_design = design
         # the SFS state is the deviation from the quasi-static deflection under gravity
         x = np.zeros(5)

@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_continuous_are
+from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
 
 from hdfrms_mj.errors import HdfrmsError
 
@@ -37,6 +37,16 @@ def lqr(A, B, Q, R) -> LQRDesign:
     P = solve_continuous_are(A, B, Q, R)
     P = 0.5 * (P + P.T)
     Rinv_Bt = np.linalg.solve(R, B.T)
+    # Newton-Kleinman refinement: badly scaled plants (modes far apart) leave the Schur
+    # solution with a residual well above round-off
+    for _ in range(3):
+        K = Rinv_Bt @ P
+        Acl = A - B @ K
+        P_new = solve_continuous_lyapunov(Acl.T, -(Q + K.T @ R @ K))
+        P_new = 0.5 * (P_new + P_new.T)
+        if not np.all(np.isfinite(P_new)):
+            break
+        P = P_new
     K = Rinv_Bt @ P
     residual = A.T @ P + P @ A - P @ B @ Rinv_Bt @ P + Q
     rel = float(np.linalg.norm(residual) / np.linalg.norm(Q))
