@@ -7,8 +7,9 @@ hinge angles and rates (strain gauges). Optional Gaussian sensor noise.
 Uncertainties of paper section 5.2 (hazard H10), from a seeded generator:
 psi (into the joint dynamics) is added as a joint torque in N m, as printed (negligible against
 torques of 1e4 N m, which is the paper's number taken literally); F (into the hydraulic
-torque dynamics) is taken in sigma1 units, dtau/dsigma1 += F, which is a current offset
-F / C~ on the valve (1e-3 A, 10-100 times the holding currents). ``r`` is redrawn every
+torque dynamics) is taken in sigma1 units, dtau/dsigma1 += F, entered as the valve-current
+offset F / C~ with C~ at the largest moment arm of the trajectory (1e-4 to 1e-3 A, 10-100
+times the holding currents; C~ at the actual pose would make it infinite at J = 0). ``r`` is redrawn every
 ``uncertainty_hold_s`` (1 ms) from U[0, 1], like MATLAB's rand in the paper.
 """
 
@@ -93,6 +94,8 @@ class ClosedLoop:
         arm = self.plant.arm
         self._hq = slice(int(arm.hinge_qpos[0]), int(arm.hinge_qpos[-1]) + 1)
         self._hd = slice(int(arm.hinge_dof[0]), int(arm.hinge_dof[-1]) + 1)
+        hc = hydraulic_coefficients(cfg.preset, np.array([0.0, 0.9, 0.5]))
+        self._c_nominal = np.abs(hc.C) * hc.eps1  # C~ at the trajectory's largest |J|
 
     def _measure(self, noise) -> Measurement:
         plug = self.plant.plugin
@@ -149,12 +152,8 @@ class ClosedLoop:
                     if t >= next_draw:
                         r = self.rng.uniform(0, 1, 6)
                         next_draw = t + unc.hold_s
-                        hc = hydraulic_coefficients(cfg.preset, m.theta)
                         # dtau/dsigma1 += F  ->  tau_dot += beta F = C (F / C~): a current offset
-                        c_scaled = hc.C * hc.eps1
-                        with np.errstate(divide="ignore"):
-                            offset = np.where(np.abs(c_scaled) > 1e-30,
-                                              unc.force(t, r) / c_scaled, 0.0)
+                        offset = unc.force(t, r) / self._c_nominal
                         disturbance_torque = unc.psi(t, r)
                         unc_current = offset
                     current[0] = cmd + unc_current
