@@ -68,8 +68,14 @@ class CriticDesign:
 
 
 def design_critic(omega=(20.0, 20.0, 20.0), zeta: float = 1.0, w0=PAPER_W0,
-                  alpha: float = PAPER_ALPHA, coupling_fraction: float = 0.1) -> CriticDesign:
-    """The critic's hidden layer from the double-integrator LQR of each joint."""
+                  alpha: float = PAPER_ALPHA, coupling_fraction: float = 0.01) -> CriticDesign:
+    """The critic's hidden layer from the double-integrator LQR of each joint.
+
+    Each unit's output scale is lambda_k / w0_k, so that the paper's initial weights w0
+    reproduce the LQR value e^T P e near the origin: the paper gives w0 but not the hidden
+    layer it belongs to (H9), and this pairing starts the learning from a stabilising,
+    optimal policy. The coupling units start at 1 % of the joints' value.
+    """
     omega = np.asarray(omega, float)
     Q = np.zeros((6, 6))
     R = np.zeros((3, 3))
@@ -96,10 +102,14 @@ def design_critic(omega=(20.0, 20.0, 20.0), zeta: float = 1.0, w0=PAPER_W0,
         eigenvalues.append(coupling_fraction * P[1 + k, 1 + k])
     directions = np.array(directions)
     scales = np.sqrt(((directions * ERROR_SCALE) ** 2).sum(axis=1))
-    w_low = np.array([0.25] * 6 + [-0.5] * 2)
-    w_high = np.array([4.0] * 6 + [0.5] * 2)
-    return CriticDesign(directions, np.array(eigenvalues), scales, np.asarray(w0, float),
-                        w_low, w_high, Q, R, P, float(alpha), omega)
+    w0 = np.asarray(w0, float)
+    unit = np.where(np.abs(w0) > 1e-12, w0, 1.0)
+    eigenvalues = np.array(eigenvalues) / unit
+    # the box keeps each eigen-unit's effective weight in [1/4, 4] of the LQR value
+    w_low = np.concatenate([0.25 * unit[:6], -50 * np.abs(unit[6:])])
+    w_high = np.concatenate([4.0 * unit[:6], 50 * np.abs(unit[6:])])
+    return CriticDesign(directions, eigenvalues, scales, w0, w_low, w_high, Q, R, P,
+                        float(alpha), omega)
 
 
 @njit(cache=True)

@@ -87,9 +87,7 @@ class CompositeConfig:
     omega: tuple = (20.0, 20.0, 20.0)  # ADP closed-loop bandwidth per joint (rad/s)
     learn: bool = True
     alpha: float = 0.02
-    # the paper's w0 on the six eigen-features; the two coupling features (not the paper's)
-    # start at their ideal 0: coupling feedback breaks collocation on the flexible link
-    w0: tuple = (1.4, 1.7, 0.6, 1.3, 0.4, 1.9, 0.0, 0.0)
+    w0: tuple = (1.4, 1.7, 0.6, 1.3, 0.4, 1.9, 0.8, 0.9)  # the paper's (see controllers.adp)
     delta_m: float = 0.005  # damped pseudo-inverse of J (H3)
     xi: tuple = PAPER_XI
     lam: tuple = PAPER_LAMBDA

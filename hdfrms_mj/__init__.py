@@ -5,7 +5,13 @@ The plant (parameters, MJCF model, hydraulic actuators, sensors) lives in
 feasibility) in :mod:`hdfrms_mj.design`; the command line in :mod:`hdfrms_mj.cli`.
 """
 
-from hdfrms_mj.errors import DivergenceError, HdfrmsError
+import os
+
+# off-screen rendering on the CPU unless the user chose a GL backend; MuJoCo reads this when
+# it is first imported, so it is set before anything imports mujoco
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from hdfrms_mj.errors import DivergenceError, HdfrmsError  # noqa: E402
 
 __version__ = "0.1.0"
 __all__ = ["HdfrmsError", "DivergenceError", "__version__"]

@@ -18,6 +18,11 @@ def _preset_arg(p: argparse.ArgumentParser) -> None:
                    help="shipped preset name (paper, feasible) or path to a TOML file")
 
 
+def _preset_arg_optional(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--preset", default=None, help="preset name or TOML path (default: the "
+                   "scenario's)")
+
+
 def _payload(text: str) -> float:
     from hdfrms_mj.params import check_payload
 
@@ -174,6 +179,209 @@ def cmd_rig(args) -> int:
     return 0
 
 
+def _progress(total_s: float, label: str):
+    from tqdm import tqdm
+
+    bar = tqdm(total=round(total_s, 3), unit="s", desc=label, leave=False,
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s sim "
+                          "[{elapsed}<{remaining}]")
+
+    def update(t):
+        bar.n = round(min(t, total_s), 3)
+        bar.refresh()
+
+    return bar, update
+
+
+def _save_run(log, metrics, out, title, video=False, exaggeration=1.0):
+    import numpy as np
+
+    from hdfrms_mj.outputs.files import atomic_write, write_json
+    from hdfrms_mj.outputs.plots import write_run_plots
+    from hdfrms_mj.runs.execute import LOG_KEYS
+
+    arrays = {k: log[k] for k in LOG_KEYS if k in log}
+    if "chamber_pressure" in log:
+        arrays["chamber_pressure"] = log["chamber_pressure"]
+    arrays["scenario"] = np.array(metrics["scenario"])
+    written = []
+    if video:
+        from hdfrms_mj.outputs.video import render_frames, write_video
+
+        frames = render_frames(arrays, exaggeration)
+        write_video(frames, out / "video.mp4")
+        written.append(out / "video.mp4")
+    atomic_write(out / "log.npz", lambda p: np.savez_compressed(p, **arrays))
+    written += write_run_plots(log, out, title)
+    write_json(out / "metrics.json", metrics)
+    written += [out / "log.npz", out / "metrics.json"]
+    return written
+
+
+def _print_metrics(metrics):
+    print(f"{'':14}{'joint 1':>12}{'joint 2':>12}{'joint 3':>12}")
+    for key in ("rmse", "ise", "iae", "rmse_steady", "ise_steady", "iae_steady",
+                "settling_time_s", "current_rms_a", "peak_load_pressure_pa", "peak_current_a"):
+        print(f"{key:<22}" + "".join(f"{v:>12.3e}" for v in metrics[key]))
+    print(f"max tip deflection {metrics['max_tip_deflection_m']:.4f} m; "
+          f"{metrics['steps']} steps in {metrics['wall_time_s']:.1f} s")
+
+
+def _scenario_from_args(args):
+    from hdfrms_mj.runs.scenarios import load_scenario
+
+    s = load_scenario(args.scenario)
+    over = {}
+    if getattr(args, "controller", None):
+        over["controller"] = args.controller
+    if getattr(args, "fidelity", None):
+        over["fidelity"] = args.fidelity
+    if getattr(args, "preset", None):
+        from hdfrms_mj.params import load_preset
+
+        load_preset(args.preset)  # validate early
+        over["preset"] = args.preset
+    if getattr(args, "payload", None) is not None:
+        over["payload_kg"] = _payload(args.payload)
+    if getattr(args, "segments", None) is not None:
+        over["segments"] = _segments(args.segments)
+    if getattr(args, "duration", None) is not None:
+        over["duration_s"] = _float(args.duration, "--duration")
+        if not over["duration_s"] > 0:
+            raise HdfrmsError(f"--duration {args.duration} must be positive")
+    if getattr(args, "seed", None) is not None:
+        try:
+            over["seed"] = int(args.seed)
+        except ValueError:
+            raise HdfrmsError(f"--seed {args.seed!r} must be an integer") from None
+    return s.with_overrides(**over)
+
+
+def cmd_scenarios(args) -> int:
+    from hdfrms_mj.runs.scenarios import load_scenario, shipped_scenarios
+
+    for name in shipped_scenarios():
+        s = load_scenario(name)
+        print(f"{name:<18} {s.description}")
+    print("(a path to your own scenario TOML works wherever a name does)")
+    return 0
+
+
+def cmd_run(args) -> int:
+    from hdfrms_mj.outputs.files import ensure_writable_dir
+    from hdfrms_mj.runs.execute import run_scenario
+
+    scenario = _scenario_from_args(args)
+    out = ensure_writable_dir(args.out)
+    bar, update = _progress(scenario.duration_s, scenario.name)
+    try:
+        log, metrics = run_scenario(scenario, progress=update)
+    finally:
+        bar.close()
+    written = _save_run(log, metrics, out, f"{scenario.name} ({metrics['controller']})",
+                        video=args.video, exaggeration=_float(args.exaggeration,
+                                                              "--exaggeration"))
+    print(f"{scenario.name}: controller {metrics['controller']}, {scenario.preset} preset, "
+          f"{scenario.fidelity} fidelity")
+    _print_metrics(metrics)
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def cmd_demo(args) -> int:
+    args.scenario = "uncertain-600kg"
+    args.video = True
+    for name in ("controller", "fidelity", "preset", "payload", "segments", "duration",
+                 "seed"):
+        setattr(args, name, None)
+    return cmd_run(args)
+
+
+def cmd_render(args) -> int:
+    import zipfile
+
+    import numpy as np
+
+    from hdfrms_mj.outputs.video import render_frames, write_video
+
+    try:
+        log = dict(np.load(args.log, allow_pickle=False))
+    except (OSError, ValueError, zipfile.BadZipFile) as exc:
+        raise HdfrmsError(f"{args.log}: not a readable run log ({exc})") from None
+    missing = [k for k in ("t", "qpos", "payload", "model_xml") if k not in log]
+    if missing:
+        raise HdfrmsError(f"{args.log}: not an hdfrms run log (missing {', '.join(missing)})")
+    _check_output_file(args.out)
+    frames = render_frames(log, _float(args.exaggeration, "--exaggeration"))
+    write_video(frames, args.out)
+    print(f"wrote {args.out} ({len(frames)} frames)")
+    return 0
+
+
+def cmd_table4(args) -> int:
+    import numpy as np
+
+    from hdfrms_mj.outputs.files import write_json
+    from hdfrms_mj.runs.execute import run_scenario
+    from hdfrms_mj.runs.metrics import PAPER_TABLE4, TABLE4_CASES
+    from hdfrms_mj.runs.scenarios import load_scenario
+
+    if args.json:
+        _check_output_file(args.json)
+    results = {}
+    for case in TABLE4_CASES:
+        s = load_scenario(case)
+        bar, update = _progress(s.duration_s, case)
+        try:
+            _, metrics = run_scenario(s, progress=update)
+        finally:
+            bar.close()
+        results[case] = metrics
+    print("Table 4, with uncertainties: ours (whole run | from 3 s) beside the paper's")
+    print("definitions: RMSE = sqrt(mean e^2) rad, ISE = int e^2 dt rad^2 s, IAE = int |e| dt"
+          " rad s (H11)")
+    for key in ("rmse", "ise", "iae"):
+        print(f"\n{key.upper():<6}" + "".join(f"{c:>28}" for c in TABLE4_CASES))
+        for j in range(3):
+            cells = []
+            for k, case in enumerate(TABLE4_CASES):
+                m = results[case]
+                cells.append(f"{m[key][j]:.2e}|{m[key + '_steady'][j]:.2e} ({PAPER_TABLE4[key][j][k]:.2e})")
+            print(f"joint{j + 1:<2}" + "".join(f"{c:>28}" for c in cells))
+    if args.json:
+        payload = {"cases": list(TABLE4_CASES),
+                   "paper": PAPER_TABLE4,
+                   "ours": {case: {k: results[case][k] for k in
+                                   ("rmse", "ise", "iae", "rmse_steady", "ise_steady",
+                                    "iae_steady", "settling_time_s")}
+                            for case in TABLE4_CASES},
+                   "definitions": "RMSE sqrt(mean e^2) rad; ISE integral e^2 dt rad^2 s; "
+                                  "IAE integral |e| dt rad s; whole run and from 3 s on"}
+        write_json(args.json, payload)
+    del np
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from hdfrms_mj.outputs.files import write_json
+    from hdfrms_mj.tools.bench import run_bench
+
+    if args.json:
+        _check_output_file(args.json)
+    result = run_bench(steps=int(args.steps))
+    for row in result["runs"]:
+        print(f"N = {row['segments']:>2}: bare mj_step {row['bare_us_per_step']:6.1f} us, "
+              f"closed loop {row['closed_loop_us_per_step']:6.1f} us (x{row['ratio']:.2f}), "
+              f"real-time factor {row['realtime_factor']:.2f}")
+    b = result["batch"]
+    print(f"batch of {b['batch']} (plant + plugin, held currents): bare {b['bare_us_per_step']:.1f}"
+          f" us, with plugin {b['closed_loop_us_per_step']:.1f} us per run-step "
+          f"(x{b['ratio']:.2f})")
+    if args.json:
+        write_json(args.json, result)
+    return 0
+
+
 def _check_output_file(path) -> None:
     """Fail early, before any work, if ``path`` cannot be written."""
     import os
@@ -204,6 +412,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--payload", default="600", help="payload mass in kg (default 600)")
     p.add_argument("--json", help="also write the report as JSON to this file")
     p.set_defaults(func=cmd_feasibility)
+
+    p = sub.add_parser("scenarios", help="list the named scenarios")
+    p.set_defaults(func=cmd_scenarios)
+
+    def run_options(p, with_scenario=True):
+        if with_scenario:
+            p.add_argument("scenario", help="scenario name (hdfrms scenarios) or TOML path")
+            p.add_argument("--controller", help="composite, asmc or pid")
+            p.add_argument("--fidelity", help="paper or physical")
+            _preset_arg_optional(p)
+            p.add_argument("--payload", help="constant payload in kg (overrides the schedule)")
+            p.add_argument("--segments", help="hinges of link 3")
+            p.add_argument("--duration", help="simulated seconds")
+            p.add_argument("--seed", help="random seed of the uncertainty")
+            p.add_argument("--video", action="store_true", help="also write video.mp4")
+        p.add_argument("--exaggeration", default="1", help="deflection factor in the video")
+
+    p = sub.add_parser("run", help="run a scenario: metrics.json, log.npz, plots, video")
+    run_options(p)
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("demo", help="the headline run: 600 kg, uncertainty, composite control")
+    run_options(p, with_scenario=False)
+    p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("render", help="replay a saved run into a video")
+    p.add_argument("log", help="log.npz of hdfrms run")
+    p.add_argument("--out", required=True, help="the .mp4 to write")
+    p.add_argument("--exaggeration", default="1", help="deflection factor")
+    p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("table4", help="the six Table 4 cases, ours beside the paper's")
+    p.add_argument("--json", help="write the numbers to this file")
+    p.set_defaults(func=cmd_table4)
+
+    p = sub.add_parser("bench", help="throughput against bare MuJoCo stepping")
+    p.add_argument("--json", help="write the numbers to this file")
+    p.add_argument("--steps", default="5000", help="steps per measurement")
+    p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("rig", help="one cylinder lifting one rigid boom, from a TOML file")
     p.add_argument("file", help="rig description (see examples/rig_boom.toml)")

@@ -77,7 +77,7 @@ def test_critic_has_no_bias_at_zero_error_and_matches_lqr_value_nearby():
     grad = np.zeros((8, 6))
     critic_gradient(np.zeros(6), c.directions, c.eigenvalues, c.scales, grad)
     assert np.all(grad == 0.0)
-    w = np.array([1.0] * 6 + [0.0] * 2)
+    w = np.concatenate([c.w0[:6], [0.0, 0.0]])  # the paper's w0 gives the LQR value
     e = 1e-4 * np.array([1.0, -2.0, 0.5, 3.0, 1.0, -1.0])
     assert critic_value(e, c.directions, c.eigenvalues, c.scales, w) == pytest.approx(
         e @ c.P @ e, rel=1e-5)

@@ -1,0 +1,109 @@
+"""Figures of a run (the counterparts of the paper's Figures 8-13), as PNG files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from hdfrms_mj.outputs.files import atomic_write
+
+JOINT_LABELS = ("joint 1 (yaw)", "joint 2 (shoulder)", "joint 3 (elbow)")
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path):
+    atomic_write(path, lambda p: fig.savefig(p, dpi=100, format="png"))
+    _plt().close(fig)
+
+
+def plot_tracking(log, path, title=""):
+    plt = _plt()
+    t = log["t"]
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    for j in range(3):
+        axes[j, 0].plot(t, log["theta_ref"][:, j], "k--", lw=1, label="desired")
+        axes[j, 0].plot(t, log["theta"][:, j], lw=1.2, label="MuJoCo")
+        axes[j, 0].set_ylabel(f"{JOINT_LABELS[j]}\nangle (rad)")
+        axes[j, 1].plot(t, log["theta"][:, j] - log["theta_ref"][:, j], lw=1)
+        axes[j, 1].set_ylabel("error (rad)")
+        axes[j, 1].set_yscale("symlog", linthresh=1e-3)
+    axes[0, 0].legend(fontsize=8)
+    axes[2, 0].set_xlabel("t (s)")
+    axes[2, 1].set_xlabel("t (s)")
+    fig.suptitle(title or "joint tracking")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def plot_modal(log, path):
+    plt = _plt()
+    fig, ax = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    ax[0].plot(log["t"], 1e3 * log["q"][:, 0])
+    ax[0].set_ylabel("q1 (mm of tip)")
+    ax[1].plot(log["t"], 1e3 * log["q"][:, 1], color="C1")
+    ax[1].set_ylabel("q2 (mm of tip)")
+    ax[1].set_xlabel("t (s)")
+    fig.suptitle("link-3 modal coordinates (strain-gauge estimate, clamped payload-aware modes)")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def plot_currents(log, path):
+    plt = _plt()
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    names = ("slow (ADP/ASMC)", "vibration (LQR)", "servo (ASMC)")
+    for j in range(3):
+        for k in range(3):
+            axes[j].plot(log["t"], 1e3 * log["current_parts"][:, k, j], lw=0.8, label=names[k])
+        axes[j].plot(log["t"], 1e3 * log["current"][:, j], "k", lw=0.8, label="total")
+        axes[j].set_ylabel(f"{JOINT_LABELS[j]}\ncurrent (mA)")
+    axes[0].legend(fontsize=7, ncol=4)
+    axes[2].set_xlabel("t (s)")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def plot_weights(log, path):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(9, 4))
+    for k in range(log["critic_weights"].shape[1]):
+        ax.plot(log["t"], log["critic_weights"][:, k], label=f"w{k + 1}")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("critic weight (-)")
+    ax.legend(fontsize=7, ncol=4)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def plot_comparison(logs: dict, path):
+    plt = _plt()
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    for name, log in logs.items():
+        for j in range(3):
+            axes[j].plot(log["t"], log["theta"][:, j] - log["theta_ref"][:, j], lw=1,
+                         label=name)
+    for j in range(3):
+        axes[j].set_ylabel(f"{JOINT_LABELS[j]}\nerror (rad)")
+        axes[j].set_yscale("symlog", linthresh=1e-3)
+    axes[0].legend()
+    axes[2].set_xlabel("t (s)")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def write_run_plots(log, folder, title="") -> list[Path]:
+    folder = Path(folder)
+    paths = [folder / "tracking.png", folder / "modal.png", folder / "currents.png",
+             folder / "critic_weights.png"]
+    plot_tracking(log, paths[0], title)
+    plot_modal(log, paths[1])
+    plot_currents(log, paths[2])
+    plot_weights(log, paths[3])
+    return paths

@@ -1,0 +1,40 @@
+"""Run a scenario: the closed loop, its log and its metrics (what ``hdfrms run`` does)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hdfrms_mj.params import load_preset
+from hdfrms_mj.runs.closed_loop import ClosedLoop, RunConfig, Uncertainty, make_controller
+from hdfrms_mj.runs.metrics import run_metrics
+from hdfrms_mj.runs.scenarios import Scenario
+
+
+def run_config(s: Scenario) -> RunConfig:
+    return RunConfig(
+        preset=load_preset(s.preset), fidelity=s.fidelity, segments=s.segments,
+        payload=s.payload, duration_s=s.duration_s, theta0=s.theta0_rad,
+        uncertainty=Uncertainty(scale=s.uncertainty_scale) if s.uncertainty else None,
+        seed=s.seed)
+
+
+def run_scenario(s: Scenario, controller: str | None = None, progress=None):
+    """(log, metrics) of one scenario with its controller (or ``controller``)."""
+    cfg = run_config(s)
+    name = controller or s.controller
+    ctl = make_controller(name, cfg)
+    loop = ClosedLoop(cfg, ctl)
+    log = loop.run(progress=progress)
+    log["model_xml"] = np.array(loop.plant.arm.xml)
+    metrics = {
+        "scenario": s.name, "controller": name, "fidelity": s.fidelity, "preset": s.preset,
+        "payload": s.payload.initial_kg, "payload_schedule": s.payload.kind,
+        "segments": s.segments, "seed": s.seed, "duration_s": s.duration_s,
+        "dt_s": s.dt_s, "steps": int(log["steps"]), "wall_time_s": float(log["wall_time_s"]),
+        **run_metrics(log),
+    }
+    return log, metrics
+
+
+LOG_KEYS = ("t", "theta", "theta_ref", "q", "load_pressure", "current", "current_parts",
+            "critic_weights", "payload", "qpos", "tip_deflection", "model_xml")

@@ -1,0 +1,147 @@
+"""Scenarios as data: shipped TOML files (``hdfrms_mj/scenarios``) or a user's file.
+
+A scenario fixes the controller (and an optional comparator), preset, fidelity, duration,
+time step, seed, segments, initial state, reference, payload schedule and uncertainty.
+Unknown or missing keys, bad values and a schedule outside the run end with one line.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from importlib import resources
+from pathlib import Path
+
+import tomllib
+
+from hdfrms_mj.errors import HdfrmsError
+from hdfrms_mj.params import check_payload, check_segments
+from hdfrms_mj.plant.payload import KINDS, PayloadSchedule
+
+_KEYS = {"name", "description", "controller", "comparator", "preset", "fidelity", "duration_s",
+         "dt_s", "seed", "segments", "theta0_rad", "reference", "payload", "uncertainty"}
+_PAYLOAD_KEYS = {"kind", "initial_kg", "final_kg", "start_s", "end_s"}
+_UNC_KEYS = {"enabled", "scale"}
+CONTROLLERS = ("composite", "asmc", "pid")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    controller: str
+    comparator: str
+    preset: str
+    fidelity: str
+    duration_s: float
+    dt_s: float
+    seed: int
+    segments: int
+    theta0_rad: tuple
+    reference: str
+    payload: PayloadSchedule
+    uncertainty: bool
+    uncertainty_scale: float
+
+    def with_overrides(self, **kw) -> Scenario:
+        """A copy with command-line overrides (None values are ignored), re-validated."""
+        kw = {k: v for k, v in kw.items() if v is not None}
+        if "payload_kg" in kw:
+            mass = check_payload(kw.pop("payload_kg"), "--payload")
+            kw["payload"] = PayloadSchedule.constant(mass)
+        out = replace(self, **kw)
+        _validate(out, "command line")
+        return out
+
+
+def shipped_scenarios() -> list[str]:
+    folder = resources.files("hdfrms_mj.scenarios")
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def _number(where, key, value, positive=False, integer=False):
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise HdfrmsError(f"{where} {key} = {value!r} must be a number")
+    if not math.isfinite(value):
+        raise HdfrmsError(f"{where} {key} = {value!r} must be finite")
+    if positive and value <= 0:
+        raise HdfrmsError(f"{where} {key} = {value!r} must be positive")
+    if integer and int(value) != value:
+        raise HdfrmsError(f"{where} {key} = {value!r} must be an integer")
+    return int(value) if integer else float(value)
+
+
+def _validate(s: Scenario, where: str) -> None:
+    if s.controller not in CONTROLLERS:
+        raise HdfrmsError(f"{where}: unknown controller '{s.controller}' "
+                          f"(known: {', '.join(CONTROLLERS)})")
+    if s.comparator and s.comparator not in CONTROLLERS:
+        raise HdfrmsError(f"{where}: unknown comparator '{s.comparator}'")
+    if s.fidelity not in ("paper", "physical"):
+        raise HdfrmsError(f"{where}: fidelity '{s.fidelity}' must be paper or physical")
+    check_segments(s.segments)
+    if not s.duration_s > 0 or not math.isfinite(s.duration_s):
+        raise HdfrmsError(f"{where}: duration {s.duration_s!r} s must be positive")
+    if s.dt_s != 1e-4:
+        raise HdfrmsError(f"{where}: dt_s must be 1e-4 (the model's timestep)")
+    if s.reference != "paper":
+        raise HdfrmsError(f"{where}: reference '{s.reference}' must be 'paper'")
+    s.payload.check_within(s.duration_s)
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    if name_or_path in shipped_scenarios():
+        text = (resources.files("hdfrms_mj.scenarios") / f"{name_or_path}.toml").read_text()
+        source = f"scenario {name_or_path}"
+    else:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise HdfrmsError(f"unknown scenario '{name_or_path}' (shipped: "
+                              f"{', '.join(shipped_scenarios())}; or a path to a TOML file)")
+        text = path.read_text(encoding="utf-8")
+        source = f"scenario {path}"
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise HdfrmsError(f"{source}: not valid TOML ({exc})") from None
+    for key in raw:
+        if key not in _KEYS:
+            raise HdfrmsError(f"{source}: unknown key '{key}'")
+    for key in _KEYS - {"comparator", "description"}:
+        if key not in raw:
+            raise HdfrmsError(f"{source}: missing key '{key}'")
+    pay = raw["payload"]
+    if not isinstance(pay, dict):
+        raise HdfrmsError(f"{source}: [payload] must be a table")
+    for key in pay:
+        if key not in _PAYLOAD_KEYS:
+            raise HdfrmsError(f"{source}: [payload] unknown key '{key}'")
+    for key in _PAYLOAD_KEYS:
+        if key not in pay:
+            raise HdfrmsError(f"{source}: [payload] missing key '{key}'")
+    if pay["kind"] not in KINDS:
+        raise HdfrmsError(f"{source}: [payload] kind '{pay['kind']}' must be one of {KINDS}")
+    schedule = PayloadSchedule(pay["kind"], *(_number(f"{source}: [payload]", k, pay[k])
+                                              for k in ("initial_kg", "final_kg", "start_s",
+                                                        "end_s")))
+    unc = raw["uncertainty"]
+    if not isinstance(unc, dict) or set(unc) != _UNC_KEYS:
+        raise HdfrmsError(f"{source}: [uncertainty] needs exactly the keys enabled, scale")
+    if not isinstance(unc["enabled"], bool):
+        raise HdfrmsError(f"{source}: [uncertainty] enabled must be true or false")
+    theta0 = raw["theta0_rad"]
+    if not isinstance(theta0, list) or len(theta0) != 3:
+        raise HdfrmsError(f"{source}: theta0_rad must be a list of 3 angles")
+    scenario = Scenario(
+        name=str(raw["name"]), description=str(raw.get("description", "")),
+        controller=str(raw["controller"]), comparator=str(raw.get("comparator", "")),
+        preset=str(raw["preset"]), fidelity=str(raw["fidelity"]),
+        duration_s=_number(source, "duration_s", raw["duration_s"], positive=True),
+        dt_s=_number(source, "dt_s", raw["dt_s"], positive=True),
+        seed=_number(source, "seed", raw["seed"], integer=True),
+        segments=_number(source, "segments", raw["segments"], integer=True),
+        theta0_rad=tuple(_number(source, "theta0_rad", v) for v in theta0),
+        reference=str(raw["reference"]), payload=schedule, uncertainty=unc["enabled"],
+        uncertainty_scale=_number(source, "[uncertainty] scale", unc["scale"]))
+    _validate(scenario, source)
+    return scenario
