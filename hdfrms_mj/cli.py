@@ -346,7 +346,8 @@ def cmd_table4(args) -> int:
             cells = []
             for k, case in enumerate(TABLE4_CASES):
                 m = results[case]
-                cells.append(f"{m[key][j]:.2e}|{m[key + '_steady'][j]:.2e} ({PAPER_TABLE4[key][j][k]:.2e})")
+                paper = PAPER_TABLE4[key][j][k]
+                cells.append(f"{m[key][j]:.2e}|{m[key + '_steady'][j]:.2e} ({paper:.2e})")
             print(f"joint{j + 1:<2}" + "".join(f"{c:>28}" for c in cells))
     if args.json:
         payload = {"cases": list(TABLE4_CASES),

@@ -9,7 +9,8 @@ psi (into the joint dynamics) is added as a joint torque in N m, as printed (neg
 torques of 1e4 N m, which is the paper's number taken literally); F (into the hydraulic
 torque dynamics) is taken in sigma1 units, dtau/dsigma1 += F, entered as the valve-current
 offset F / C~ with C~ at the largest moment arm of the trajectory (1e-4 to 1e-3 A, 10-100
-times the holding currents; C~ at the actual pose would make it infinite at J = 0). ``r`` is redrawn every
+times the holding currents; C~ at the actual pose would make it infinite at J = 0).
+``r`` is redrawn every
 ``uncertainty_hold_s`` (1 ms) from U[0, 1], like MATLAB's rand in the paper.
 """
 
