@@ -222,7 +222,8 @@ def _print_metrics(metrics):
     print(f"{'':14}{'joint 1':>12}{'joint 2':>12}{'joint 3':>12}")
     for key in ("rmse", "ise", "iae", "rmse_steady", "ise_steady", "iae_steady",
                 "settling_time_s", "current_rms_a", "peak_load_pressure_pa", "peak_current_a"):
-        print(f"{key:<22}" + "".join(f"{v:>12.3e}" for v in metrics[key]))
+        print(f"{key:<22}" + "".join(f"{v:>12.3e}" if v is not None else f"{'-':>12}"
+                                     for v in metrics[key]))
     print(f"max tip deflection {metrics['max_tip_deflection_m']:.4f} m; "
           f"{metrics['steps']} steps in {metrics['wall_time_s']:.1f} s")
 

@@ -104,3 +104,29 @@ def test_composite_tracks_a_shoulder_sinusoid_on_the_mujoco_plant(paper):
     err = np.abs(log["theta"] - log["theta_ref"])[log["t"] > 2.0]
     assert err[:, 1].max() < 1e-3 and err[:, 2].max() < 1e-3
     assert np.abs(log["current_parts"][:, 2]).max() > 0  # the servo acts
+
+
+@pytest.mark.parametrize("payload", [0.0, 300.0, 600.0])
+def test_composite_tracks_the_paper_trajectory_on_the_mujoco_plant(paper, payload):
+    """Paper preset and fidelity, no uncertainty, 10 s from the paper's initial state."""
+    from hdfrms_mj.runs.metrics import run_metrics
+
+    cfg = RunConfig(paper, "paper", 10, PayloadSchedule.constant(payload), duration_s=10.0)
+    ctl = make_controller("composite", cfg)
+    log = ClosedLoop(cfg, ctl).run()
+    t, e = log["t"], log["theta"] - log["theta_ref"]
+    steady = t >= 3.0
+    away = steady & (np.abs(log["theta"][:, 1]) > 0.1) & (np.abs(log["theta"][:, 2]) > 0.1)
+    rms = np.sqrt(np.mean(e[steady] ** 2, axis=0))
+    rms_away = np.sqrt(np.mean(e[away] ** 2, axis=0))
+    peak = np.abs(e[steady]).max(axis=0)  # includes every J = 0 crossing after 3 s
+    m = run_metrics(log)
+    print(f"{payload:g} kg: rms {rms}, away {rms_away}, peak {peak}, "
+          f"peak P {np.array(m['peak_load_pressure_pa']) / 1e6} MPa, peak I {m['peak_current_a']}")
+    assert np.all(rms < 0.01)
+    assert np.all(rms_away < 2e-3)
+    assert np.all(peak < 0.05)
+    w = log["critic_weights"]
+    assert np.all(np.isfinite(w)) and np.abs(w[-1] - w[-2000]).max() < 1e-3  # settled
+    q = log["q"]
+    assert np.abs(q[t > 8]).max() <= np.abs(q[(t > 1) & (t < 2)]).max()  # modes decay

@@ -50,6 +50,10 @@ def tracking_metrics(t, theta, theta_ref) -> dict:
     out = {}
     for suffix, t0 in (("", 0.0), ("_steady", STEADY_FROM_S)):
         tw, ew = _window(t, e, t0)
+        if len(tw) < 2:  # a run shorter than the window: no value (JSON null)
+            for key in ("rmse", "ise", "iae"):
+                out[key + suffix] = [None] * e.shape[1]
+            continue
         out["rmse" + suffix] = np.sqrt(np.mean(ew**2, axis=0)).tolist()
         out["ise" + suffix] = np.trapezoid(ew**2, tw, axis=0).tolist()
         out["iae" + suffix] = np.trapezoid(np.abs(ew), tw, axis=0).tolist()

@@ -1,0 +1,160 @@
+"""Scenarios, the run/demo/render/table4 commands, metrics and videos (issue 6, part)."""
+
+import json
+import re
+import time
+
+import numpy as np
+import pytest
+
+from hdfrms_mj.cli import main
+from hdfrms_mj.outputs.video import read_video
+from hdfrms_mj.runs.metrics import tracking_metrics
+from hdfrms_mj.runs.scenarios import load_scenario, shipped_scenarios
+
+NAMES = {"nominal-0kg", "nominal-300kg", "nominal-600kg", "uncertain-0kg", "uncertain-300kg",
+         "uncertain-600kg", "payload-ramp", "payload-drop-2s", "payload-drop-6s",
+         "compare-450kg"}
+
+
+def test_every_named_scenario_is_shipped_and_valid():
+    assert NAMES <= set(shipped_scenarios())
+    for name in NAMES:
+        s = load_scenario(name)
+        assert s.duration_s == 10.0 and s.dt_s == 1e-4 and s.theta0_rad == (1.0, 0.1, 0.2)
+    assert load_scenario("payload-ramp").payload.mass_at(3.0) == pytest.approx(300.0)
+    assert load_scenario("payload-drop-6s").payload.mass_at(6.0) == 200.0
+    assert load_scenario("compare-450kg").comparator == "asmc"
+
+
+def test_metrics_follow_their_definitions():
+    t = np.arange(0, 10.0001, 1e-3)
+    ref = np.zeros((len(t), 3))
+    theta = np.stack([0.01 * np.ones_like(t), 0.1 * np.exp(-t), np.where(t < 5, 0.02, 0.0)], 1)
+    m = tracking_metrics(t, theta, ref)
+    assert m["rmse"][0] == pytest.approx(0.01)
+    assert m["ise"][0] == pytest.approx(1e-4 * 10, rel=1e-6)
+    assert m["iae"][1] == pytest.approx(0.1 * (1 - np.exp(-10)), rel=1e-6)
+    assert m["iae_steady"][1] == pytest.approx(0.1 * (np.exp(-3) - np.exp(-10)), rel=1e-6)
+    assert m["settling_time_s"][1] == pytest.approx(np.log(10), abs=2e-3)
+    assert m["settling_time_s"][2] == pytest.approx(5.0, abs=2e-3)
+
+
+def _one_line_error(capsys, argv):
+    code = main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code != 0 and len(err) == 1, err
+    return err[0]
+
+
+@pytest.mark.parametrize("argv,pattern", [
+    (["run", "no-such-scenario"], r"unknown scenario 'no-such-scenario'"),
+    (["run", "nominal-0kg", "--controller", "magic"], r"unknown controller 'magic'"),
+    (["run", "nominal-0kg", "--segments", "0"], r"segments = 0 must be an integer of at least 1"),
+    (["run", "nominal-0kg", "--payload", "-3"], r"--payload = -3.0 kg must be finite"),
+    (["run", "nominal-0kg", "--fidelity", "exact"], r"fidelity 'exact' must be paper or physical"),
+    (["run", "nominal-0kg", "--duration", "1", "--preset", "nothere"], r"neither a shipped"),
+])
+def test_run_rejects_bad_input_with_one_line(tmp_path, capsys, argv, pattern):
+    out = tmp_path / "out"
+    line = _one_line_error(capsys, [*argv, "--out", str(out)])
+    assert re.search(pattern, line), line
+    assert not out.exists() or list(out.iterdir()) == []
+
+
+def test_run_rejects_an_unwritable_folder_and_a_bad_scenario_file(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    line = _one_line_error(capsys, ["run", "nominal-0kg", "--duration", "0.1", "--out",
+                                    str(blocker / "out")])
+    assert "cannot be created" in line or "not a writable" in line
+    text = (load_scenario.__globals__["resources"].files("hdfrms_mj.scenarios")
+            / "nominal-0kg.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("seed = 1", "seed = 1\ncolour = 2"))
+    line = _one_line_error(capsys, ["run", str(bad), "--out", str(tmp_path / "o")])
+    assert "unknown key 'colour'" in line
+    late = tmp_path / "late.toml"
+    late.write_text(text.replace('kind = "constant"', 'kind = "step"').replace(
+        "start_s = 0.0", "start_s = 12.0").replace("end_s = 0.0", "end_s = 12.0"))
+    line = _one_line_error(capsys, ["run", str(late), "--out", str(tmp_path / "o")])
+    assert "outside the run" in line
+    assert not (tmp_path / "o").exists() or list((tmp_path / "o").iterdir()) == []
+
+
+def _short_log(tmp_path, name, seed, scenario="uncertain-600kg"):
+    out = tmp_path / name
+    assert main(["run", scenario, "--duration", "0.3", "--seed", str(seed), "--out",
+                 str(out)]) == 0
+    return dict(np.load(out / "log.npz"))
+
+
+def test_same_seed_same_log_and_seeds_matter_only_through_uncertainty(tmp_path):
+    a = _short_log(tmp_path, "a", 1)
+    b = _short_log(tmp_path, "b", 1)
+    c = _short_log(tmp_path, "c", 2)
+    for key in ("theta", "current", "load_pressure", "qpos"):
+        np.testing.assert_array_equal(a[key], b[key])
+    assert not np.array_equal(a["current"], c["current"])
+    n1 = _short_log(tmp_path, "n1", 1, "nominal-600kg")
+    n2 = _short_log(tmp_path, "n2", 2, "nominal-600kg")
+    np.testing.assert_array_equal(n1["theta"], n2["theta"])
+
+
+def test_run_writes_every_output_and_render_reproduces_its_video(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "nominal-300kg", "--duration", "1.0", "--video", "--out",
+                 str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in ("scenario", "controller", "fidelity", "preset", "payload", "segments", "seed",
+                "duration_s", "dt_s", "steps", "wall_time_s", "rmse", "ise", "iae",
+                "rmse_steady", "ise_steady", "iae_steady", "settling_time_s",
+                "max_tip_deflection_m", "current_rms_a"):
+        assert key in metrics, key
+    log = np.load(out / "log.npz")
+    for key in ("t", "theta", "theta_ref", "q", "load_pressure", "current", "current_parts",
+                "critic_weights", "payload", "qpos"):
+        assert key in log.files, key
+    assert log["current_parts"].shape[1:] == (3, 3) and log["critic_weights"].shape[1] == 8
+    assert np.allclose(np.diff(log["t"]), 1e-3)
+    for png in ("tracking.png", "modal.png", "currents.png", "critic_weights.png"):
+        assert (out / png).stat().st_size > 10000
+    video = read_video(out / "video.mp4")
+    assert video.shape[0] == 31 and video.std() > 10
+    assert np.abs(video[-1].astype(int) - video[0]).mean() > 0.5  # the arm moves
+    again = tmp_path / "again.mp4"
+    assert main(["render", str(out / "log.npz"), "--out", str(again)]) == 0
+    replay = read_video(again)
+    assert replay.shape == video.shape
+    assert np.abs(replay.astype(int) - video).mean() < 1.0  # same pixels, codec noise aside
+
+
+def test_render_rejects_foreign_and_truncated_logs(tmp_path, capsys):
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, x=np.zeros(3))
+    assert "not an hdfrms run log" in _one_line_error(
+        capsys, ["render", str(foreign), "--out", str(tmp_path / "v.mp4")])
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(foreign.read_bytes()[:40])
+    assert "not a readable run log" in _one_line_error(
+        capsys, ["render", str(broken), "--out", str(tmp_path / "v.mp4")])
+    assert not (tmp_path / "v.mp4").exists()
+
+
+def test_demo_writes_a_video_plots_and_metrics_in_under_three_minutes(tmp_path, capsys):
+    started = time.perf_counter()
+    assert main(["demo", "--out", str(tmp_path / "demo")]) == 0
+    assert time.perf_counter() - started < 180
+    out = tmp_path / "demo"
+    video = read_video(out / "video.mp4")
+    assert video.shape[0] >= 300  # 10 s at 30 fps
+    assert video.std() > 10 and np.abs(video[200].astype(int) - video[50]).mean() > 0.5
+    import subprocess
+
+    import imageio_ffmpeg
+
+    probe = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-i", str(out / "video.mp4")],
+                           capture_output=True, text=True)
+    assert "h264" in probe.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["scenario"] == "uncertain-600kg" and max(metrics["rmse_steady"]) < 0.01
