@@ -130,3 +130,28 @@ def test_composite_tracks_the_paper_trajectory_on_the_mujoco_plant(paper, payloa
     assert np.all(np.isfinite(w)) and np.abs(w[-1] - w[-2000]).max() < 1e-3  # settled
     q = log["q"]
     assert np.abs(q[t > 8]).max() <= np.abs(q[(t > 1) & (t < 2)]).max()  # modes decay
+
+
+def test_timescale_report_matches_the_closed_forms_of_hazard_h12(paper):
+    from hdfrms_mj.design.timescales import timescale_report
+
+    r = timescale_report(paper, samples=1001)
+    light, heavy = r["payloads"]["0"], r["payloads"]["600"]
+    # PHYSICS.md H12e: cylinders up to 4.4 Hz (A1) / 5.9 Hz (A2), at most 1.8 / 2.4 at 600 kg
+    assert light["oil_column_hz"]["joint2_A1"][1] == pytest.approx(4.4, rel=0.05)
+    assert light["oil_column_hz"]["joint2_A2"][1] == pytest.approx(5.9, rel=0.05)
+    assert heavy["oil_column_hz"]["joint2_A1"][1] == pytest.approx(1.8, rel=0.05)
+    assert heavy["oil_column_hz"]["joint2_A2"][1] == pytest.approx(2.4, rel=0.05)
+    assert light["oil_column_hz"]["joint2_A1"][0] < 0.01  # J = 0 on the trajectory
+    # motor: 190 Hz .. 10.5 kHz; the top differs by link 1's yaw inertia (docs/hazards.md H1:
+    # 1.68 kg m^2 here against the paper's printed 0.19 kg m^2), corrected for here
+    assert heavy["oil_column_hz"]["motor"][0] == pytest.approx(190.0, rel=0.05)
+    top = light["oil_column_hz"]["motor"][1]
+    i_top = 4 * 7e8 * 0.2**2 / 0.002 / (2 * math.pi * top) ** 2
+    printed = 20 / 6 * (0.4**3 - 0.2**3)
+    corrected = top * math.sqrt(i_top / (i_top - 1.68 + printed))
+    assert corrected == pytest.approx(10.5e3, rel=0.05)
+    assert light["bending_clamped_hz"][0] == pytest.approx(7.772, rel=1e-3)
+    assert heavy["bending_clamped_hz"][0] == pytest.approx(2.315, rel=1e-3)
+    assert max(light["leakage_damping_pole_per_s"][1:]) == pytest.approx(1.1e3, rel=0.05)
+    assert any("fails (H12a)" in s for s in r["separations"])
