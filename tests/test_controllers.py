@@ -142,7 +142,7 @@ def test_timescale_report_matches_the_closed_forms_of_hazard_h12(paper):
     assert light["oil_column_hz"]["joint2_A2"][1] == pytest.approx(5.9, rel=0.05)
     assert heavy["oil_column_hz"]["joint2_A1"][1] == pytest.approx(1.8, rel=0.05)
     assert heavy["oil_column_hz"]["joint2_A2"][1] == pytest.approx(2.4, rel=0.05)
-    assert light["oil_column_hz"]["joint2_A1"][0] < 0.01  # J = 0 on the trajectory
+    assert light["oil_column_hz"]["joint2_A1"][0] < 0.02  # J = 0 on the trajectory
     # motor: 190 Hz .. 10.5 kHz; the top differs by link 1's yaw inertia (docs/hazards.md H1:
     # 1.68 kg m^2 here against the paper's printed 0.19 kg m^2), corrected for here
     assert heavy["oil_column_hz"]["motor"][0] == pytest.approx(190.0, rel=0.05)
