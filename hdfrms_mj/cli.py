@@ -201,8 +201,9 @@ def _save_run(log, metrics, out, title, video=False, exaggeration=1.0):
     from hdfrms_mj.runs.execute import LOG_KEYS
 
     arrays = {k: log[k] for k in LOG_KEYS if k in log}
-    if "chamber_pressure" in log:
-        arrays["chamber_pressure"] = log["chamber_pressure"]
+    for key in ("chamber_pressure", "pressure_limited"):
+        if key in log:
+            arrays[key] = log[key]
     arrays["scenario"] = np.array(metrics["scenario"])
     written = []
     if video:
@@ -226,6 +227,12 @@ def _print_metrics(metrics):
                                      for v in metrics[key]))
     print(f"max tip deflection {metrics['max_tip_deflection_m']:.4f} m; "
           f"{metrics['steps']} steps in {metrics['wall_time_s']:.1f} s")
+    limited = metrics.get("pressure_limited_fraction")
+    if limited and max(limited) > 0:
+        print("warning: pressure limits (relief or cavitation valves) hit on "
+              + ", ".join(f"joint {j + 1} {100 * f:.1f} %" for j, f in enumerate(limited)
+                          if f > 0) + " of the run: the actuators cannot give what the "
+              "controller asks (see hdfrms feasibility)")
 
 
 def _scenario_from_args(args):

@@ -134,6 +134,7 @@ class ClosedLoop:
         }
         if cfg.fidelity == "physical":
             log["chamber_pressure"] = np.zeros((n_log, 3, 2))
+            log["pressure_limited"] = np.zeros((n_log, 3), bool)
         unc = cfg.uncertainty
         r = self.rng.uniform(0, 1, 6)
         next_draw = 0.0
@@ -179,6 +180,9 @@ class ClosedLoop:
                     log["qpos"][row] = data.qpos
                     if "chamber_pressure" in log:
                         log["chamber_pressure"][row] = plant.plugin.pressure[0]
+                        # a relief or anti-cavitation valve passed flow: the limit is hit
+                        log["pressure_limited"][row] = np.any(
+                            plant.plugin.relief_flow[0] != 0.0, axis=1)
                     peak_pressure = max(peak_pressure, float(np.abs(
                         plant.plugin.load_pressure[0]).max()))
                     row += 1

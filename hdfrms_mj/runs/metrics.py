@@ -73,4 +73,6 @@ def run_metrics(log) -> dict:
     m["current_rms_a"] = np.sqrt(np.mean(np.asarray(log["current"]) ** 2, axis=0)).tolist()
     m["peak_load_pressure_pa"] = np.max(np.abs(log["load_pressure"]), axis=0).tolist()
     m["peak_current_a"] = np.max(np.abs(log["current"]), axis=0).tolist()
+    if "pressure_limited" in log:
+        m["pressure_limited_fraction"] = np.mean(log["pressure_limited"], axis=0).tolist()
     return m
