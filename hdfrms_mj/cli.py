@@ -345,18 +345,18 @@ def cmd_table4(args) -> int:
         finally:
             bar.close()
         results[case] = metrics
-    print("Table 4, with uncertainties: ours (whole run | from 3 s) beside the paper's")
+    print("Table 4, with uncertainties: ours, whole run|from 3 s, (the paper's)")
     print("definitions: RMSE = sqrt(mean e^2) rad, ISE = int e^2 dt rad^2 s, IAE = int |e| dt"
           " rad s (H11)")
     for key in ("rmse", "ise", "iae"):
-        print(f"\n{key.upper():<6}" + "".join(f"{c:>28}" for c in TABLE4_CASES))
+        print(f"\n{key.upper():<7}" + "".join(f"{c:>34}" for c in TABLE4_CASES))
         for j in range(3):
             cells = []
             for k, case in enumerate(TABLE4_CASES):
                 m = results[case]
                 paper = PAPER_TABLE4[key][j][k]
                 cells.append(f"{m[key][j]:.2e}|{m[key + '_steady'][j]:.2e} ({paper:.2e})")
-            print(f"joint{j + 1:<2}" + "".join(f"{c:>28}" for c in cells))
+            print(f"joint{j + 1:<2}" + "".join(f"{c:>34}" for c in cells))
     if args.json:
         payload = {"cases": list(TABLE4_CASES),
                    "paper": PAPER_TABLE4,
