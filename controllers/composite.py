@@ -277,6 +277,7 @@ class CompositeController:
             raise HdfrmsError(f"switching '{cfg.switching}' must be 'sat' or 'sgn'")
         if cfg.time_units not in ("real", "paper"):
             raise HdfrmsError(f"time_units '{cfg.time_units}' must be 'real' or 'paper'")
+        self.name = "composite" if cfg.slow_law == "adp" else "asmc"
         self.preset = preset
         self.payload_kg = float(payload_kg)
         self.segments = segments

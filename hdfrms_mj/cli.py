@@ -276,19 +276,49 @@ def cmd_scenarios(args) -> int:
 
 
 def cmd_run(args) -> int:
+    from hdfrms_mj.errors import DivergenceError
     from hdfrms_mj.outputs.files import ensure_writable_dir
-    from hdfrms_mj.runs.execute import run_scenario
+    from hdfrms_mj.outputs.plots import plot_comparison, plot_switching
+    from hdfrms_mj.runs.execute import high_frequency_current, run_scenario
 
     scenario = _scenario_from_args(args)
+    exaggeration = _float(args.exaggeration, "--exaggeration")
     out = ensure_writable_dir(args.out)
+    options = {"switching": "sgn"} if getattr(args, "sgn", False) else {}
     bar, update = _progress(scenario.duration_s, scenario.name)
     try:
-        log, metrics = run_scenario(scenario, progress=update)
+        log, metrics = run_scenario(scenario, progress=update, **options)
     finally:
         bar.close()
+    extra = []
+    if scenario.comparator:
+        bar, update = _progress(scenario.duration_s, scenario.comparator)
+        try:
+            other, other_metrics = run_scenario(scenario, scenario.comparator, progress=update)
+            metrics["comparator"] = {k: other_metrics[k] for k in (
+                "controller", "rmse", "rmse_steady", "settling_time_s")}
+        except DivergenceError as exc:
+            other = exc.log
+            metrics["comparator"] = {"controller": scenario.comparator, "diverged": str(exc)}
+            print(f"comparator {scenario.comparator}: {exc}")
+        finally:
+            bar.close()
+        plot_comparison({metrics["controller"]: log, scenario.comparator: other},
+                        out / "comparison.png")
+        extra.append(out / "comparison.png")
+    if getattr(args, "compare_switching", False) and metrics["controller"] != "pid":
+        bar, update = _progress(scenario.duration_s, "sgn")
+        try:
+            sgn_log, _ = run_scenario(scenario, progress=update, switching="sgn")
+        finally:
+            bar.close()
+        plot_switching(log, sgn_log, out / "currents_sat_vs_sgn.png")
+        metrics["high_frequency_current_a"] = {"sat": high_frequency_current(log),
+                                               "sgn": high_frequency_current(sgn_log),
+                                               "measure": "RMS of I minus its 20 ms mean"}
+        extra.append(out / "currents_sat_vs_sgn.png")
     written = _save_run(log, metrics, out, f"{scenario.name} ({metrics['controller']})",
-                        video=args.video, exaggeration=_float(args.exaggeration,
-                                                              "--exaggeration"))
+                        video=args.video, exaggeration=exaggeration) + extra
     print(f"{scenario.name}: controller {metrics['controller']}, {scenario.preset} preset, "
           f"{scenario.fidelity} fidelity")
     _print_metrics(metrics)
@@ -299,6 +329,7 @@ def cmd_run(args) -> int:
 def cmd_demo(args) -> int:
     args.scenario = "uncertain-600kg"
     args.video = True
+    args.compare_switching = True
     for name in ("controller", "fidelity", "preset", "payload", "segments", "duration",
                  "seed"):
         setattr(args, name, None)
@@ -436,6 +467,10 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--duration", help="simulated seconds")
             p.add_argument("--seed", help="random seed of the uncertainty")
             p.add_argument("--video", action="store_true", help="also write video.mp4")
+            p.add_argument("--sgn", action="store_true",
+                           help="servo switching with sgn instead of sat (paper Figure 11)")
+            p.add_argument("--compare-switching", action="store_true",
+                           help="also run with sgn and plot the currents against sat")
         p.add_argument("--exaggeration", default="1", help="deflection factor in the video")
 
     p = sub.add_parser("run", help="run a scenario: metrics.json, log.npz, plots, video")

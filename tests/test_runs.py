@@ -158,3 +158,41 @@ def test_demo_writes_a_video_plots_and_metrics_in_under_three_minutes(tmp_path, 
     assert "h264" in probe.stderr
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["scenario"] == "uncertain-600kg" and max(metrics["rmse_steady"]) < 0.01
+
+
+def test_table4_reports_both_windows_beside_the_paper(tmp_path, capsys):
+    out = tmp_path / "t4.json"
+    assert main(["table4", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "(1.29e-03)" in text and "definitions" in text
+    data = json.loads(out.read_text())
+    assert data["cases"] == ["uncertain-0kg", "uncertain-300kg", "uncertain-600kg",
+                             "payload-ramp", "payload-drop-2s", "payload-drop-6s"]
+    for case in data["cases"]:
+        for key in ("rmse", "ise", "iae", "rmse_steady", "ise_steady", "iae_steady"):
+            values = data["ours"][case][key]
+            assert len(values) == 3 and all(np.isfinite(v) for v in values)
+    assert np.array(data["paper"]["rmse"]).shape == (3, 6)
+
+
+def test_bench_measures_closed_loop_against_bare_stepping(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--steps", "1000", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    for key in ("bare_us_per_step", "closed_loop_us_per_step", "ratio", "segments",
+                "realtime_factor"):
+        assert key in data and key in data["batch"]
+    assert [r["segments"] for r in data["runs"]] == [5, 10, 20, 40]
+    assert all(r["ratio"] > 1 for r in data["runs"])
+
+
+def test_compare_scenario_plots_adp_against_asmc(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["run", "compare-450kg", "--duration", "2.5", "--compare-switching", "--out",
+                 str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["comparator"]["controller"] == "asmc"
+    hf = metrics["high_frequency_current_a"]
+    assert len(hf["sat"]) == 3 and len(hf["sgn"]) == 3
+    for png in ("comparison.png", "currents_sat_vs_sgn.png"):
+        assert (out / png).stat().st_size > 10000

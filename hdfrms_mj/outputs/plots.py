@@ -107,3 +107,22 @@ def write_run_plots(log, folder, title="") -> list[Path]:
     plot_currents(log, paths[2])
     plot_weights(log, paths[3])
     return paths
+
+
+def plot_switching(sat_log, sgn_log, path, window=(4.0, 4.5)):
+    """Valve currents with sat against sgn (paper Figure 11), full run and a zoom."""
+    plt = _plt()
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8))
+    for j in range(3):
+        for col, (lo, hi) in enumerate(((0, sat_log["t"][-1]), window)):
+            ax = axes[j, col]
+            for log, name, lw in ((sgn_log, "sgn", 0.6), (sat_log, "sat", 1.0)):
+                mask = (log["t"] >= lo) & (log["t"] <= hi)
+                ax.plot(log["t"][mask], 1e3 * log["current"][mask, j], lw=lw, label=name)
+            ax.set_ylabel(f"{JOINT_LABELS[j]}\ncurrent (mA)")
+    axes[0, 0].legend()
+    axes[0, 1].set_title(f"zoom {window[0]:g}-{window[1]:g} s")
+    axes[2, 0].set_xlabel("t (s)")
+    axes[2, 1].set_xlabel("t (s)")
+    fig.tight_layout()
+    _save(fig, path)

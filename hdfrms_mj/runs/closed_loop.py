@@ -192,7 +192,9 @@ class ClosedLoop:
                     break
                 plant.step(current)
         except DivergenceError as exc:
-            raise DivergenceError(f"{exc} (controller {getattr(ctl, 'name', '?')})") from None
+            err = DivergenceError(f"{exc} (controller {getattr(ctl, 'name', '?')})")
+            err.log = {k: v[:row] for k, v in log.items()}  # what ran, for comparisons
+            raise err from None
         wall = time.perf_counter() - started
         for key in list(log):
             log[key] = log[key][:row]

@@ -18,11 +18,12 @@ def run_config(s: Scenario) -> RunConfig:
         seed=s.seed)
 
 
-def run_scenario(s: Scenario, controller: str | None = None, progress=None):
-    """(log, metrics) of one scenario with its controller (or ``controller``)."""
+def run_scenario(s: Scenario, controller: str | None = None, progress=None, **options):
+    """(log, metrics) of one scenario with its controller (or ``controller``); ``options``
+    go to the controller's configuration (e.g. switching="sgn")."""
     cfg = run_config(s)
     name = controller or s.controller
-    ctl = make_controller(name, cfg)
+    ctl = make_controller(name, cfg, **options)
     loop = ClosedLoop(cfg, ctl)
     log = loop.run(progress=progress)
     log["model_xml"] = np.array(loop.plant.arm.xml)
@@ -38,3 +39,13 @@ def run_scenario(s: Scenario, controller: str | None = None, progress=None):
 
 LOG_KEYS = ("t", "theta", "theta_ref", "q", "load_pressure", "current", "current_parts",
             "critic_weights", "payload", "qpos", "tip_deflection", "model_xml")
+
+
+def high_frequency_current(log, window_s: float = 0.02) -> list[float]:
+    """RMS of the current minus its moving average over ``window_s`` (A, per joint): the
+    measure of chattering used to compare sat against sgn."""
+    current = np.asarray(log["current"])
+    k = max(2, int(round(window_s / 1e-3)))
+    kernel = np.ones(k) / k
+    smooth = np.stack([np.convolve(current[:, j], kernel, mode="same") for j in range(3)], 1)
+    return np.sqrt(np.mean((current - smooth)[k:-k] ** 2, axis=0)).tolist()
