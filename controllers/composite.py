@@ -407,6 +407,7 @@ class CompositeController:
         self._alam = np.asarray(cfg.asmc_lambda, float)
         self._aups = np.asarray(cfg.asmc_upsilon, float)
         self._slow = SLOW_ADP if cfg.slow_law == "adp" else SLOW_ASMC
+        self._kernel = composite_kernel
         if theta0 is not None and cfg.vibration:
             self._schedule(np.asarray(theta0, float))
 
@@ -417,7 +418,7 @@ class CompositeController:
         if self.steps == 0:
             self.prev_rate[:] = m.theta_dot
         mm, hh, gg, grad, eta = self._scr
-        composite_kernel(
+        self._kernel(
             t, self.dt, m.theta, m.theta_dot, m.actuator_force, m.hinge_angles, m.hinge_rates,
             self._ref, self.rigid, self.coef, cfg.delta_m, self.f_ref, self.t1, self._xi,
             self._lam, cfg.phi, cfg.switching == "sgn", self._slow,
@@ -431,6 +432,9 @@ class CompositeController:
             self.start_gap, cfg.pinv_feedforward, cfg.decouple, self.q_static,
             self.parts, self.current, self.modal, self.diagnostics, mm, hh, gg, grad, eta)
         self.steps += 1
+        if self.steps == 1 and len(composite_kernel.signatures) == 1:
+            # skip the dispatcher's type resolution of 65 arguments on every later step
+            self._kernel = composite_kernel.overloads[composite_kernel.signatures[0]].entry_point
         return self.current
 
     @property

@@ -55,6 +55,7 @@ def batch_cost(batch: int = 8, segments: int = 10, steps: int = 2000) -> dict:
 
 
 def run_bench(steps: int = 5000) -> dict:
+    closed_loop_cost(SEGMENTS[0], 200)  # compile (or load) the kernels before measuring
     runs = [closed_loop_cost(n, steps) for n in SEGMENTS]
     return {"runs": runs, "batch": batch_cost(steps=max(steps // 2, 500)),
             **{k: runs[1][k] for k in ("bare_us_per_step", "closed_loop_us_per_step",
