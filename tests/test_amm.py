@@ -199,3 +199,31 @@ def test_validate_command_writes_every_record(tmp_path, capsys):
         assert (tmp_path / "report" / name).stat().st_size > 1000
     summary = (tmp_path / "report" / "summary.md").read_text()
     assert "clamped | 600 kg | 1 | 2.315" in summary
+
+
+def test_amm_with_hydraulics_follows_the_mujoco_plant_under_the_same_currents(paper):
+    """One valve-current input, two plants: the AMM + paper hydraulics and MuJoCo + plugin."""
+    from hdfrms_mj.design.amm import holding_currents, simulate_hydraulic
+    from hdfrms_mj.plant.plant import Plant
+
+    amm = AssumedModeModel(paper, 300.0, "clamped_loaded", damping=True)
+    theta0 = np.array([1.0, 0.3, 0.3])
+    x0 = np.r_[theta0, 0.0, 0.0]
+    x0[3:] = -np.linalg.solve(amm.K, amm.gravity(x0)[3:])  # static deflection
+    hold = holding_currents(amm, paper, x0)
+    step = np.array([0.0, 2e-3, 0.0])
+    t_eval = np.linspace(0.0, 0.6, 61)
+    sol = simulate_hydraulic(amm, paper, x0, 0.6, lambda t, x, xd, f: hold + step * (t > 0.1),
+                             t_eval=t_eval)
+    plant = Plant(paper, "paper", 20, 300.0)
+    hold_mj = plant.reset(theta0)[0]
+    np.testing.assert_allclose(hold, hold_mj, rtol=1e-4)  # the same equilibrium (H7)
+    theta2 = []
+    for n in range(6001):
+        if n % 100 == 0:
+            theta2.append(plant.theta()[0, 1])
+        plant.step(hold_mj + step * (n * 1e-4 > 0.1))
+    theta2 = np.array(theta2)
+    motion = np.ptp(theta2)
+    assert motion > 0.1
+    assert np.abs(theta2 - sol.y[1]).max() < 0.01 * motion

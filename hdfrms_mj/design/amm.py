@@ -260,3 +260,71 @@ def simulate(model: AssumedModeModel, x0, xd0, t_end: float, torque=None, t_eval
 
     y0 = np.concatenate([np.asarray(x0, float), np.asarray(xd0, float)])
     return solve_ivp(rhs, (0.0, t_end), y0, method=method, rtol=rtol, atol=atol, t_eval=t_eval)
+
+
+def simulate_hydraulic(model: AssumedModeModel, preset, x0, t_end: float, current,
+                       force0=None, t_eval=None, rtol: float = 1e-8, atol: float = 1e-10):
+    """The AMM driven by valve currents through the paper-fidelity hydraulics.
+
+    State [x (5), x_dot (5), F (3)] with the actuator force of PHYSICS.md section 2 (H2):
+    dF/dt = c [A_p K_q K_i I - (K_c + C_tm) F - A_p^2 J theta_dot], tau = J F (the motor
+    with A_p = D, J = 1), A_p switching with the sign of I. ``current(t, x, x_dot, F)``
+    gives I (3,) in A. Integrated with SciPy's LSODA (the motor's oil column is stiff).
+    The same scenario can thus run on this plant and on the MuJoCo plant.
+    """
+    from scipy.integrate import solve_ivp
+
+    from hdfrms_mj.plant.actuators import (
+        C_AREA1,
+        C_AREA2,
+        C_DIRECT,
+        C_KCT,
+        C_KQKI,
+        C_MOUNT_A,
+        C_MOUNT_B,
+        C_OFFSET,
+        C_STIFF,
+        ActuatorSet,
+    )
+    from hdfrms_mj.plant.geometry import moment_arm
+
+    coef = ActuatorSet.from_preset(preset).coef
+
+    def arms(theta):
+        out = np.ones(3)
+        for j in range(3):
+            if coef[j, C_DIRECT] < 0.5:
+                out[j] = moment_arm(theta[j], coef[j, C_MOUNT_A], coef[j, C_MOUNT_B],
+                                    coef[j, C_OFFSET])
+        return out
+
+    def rhs(t, y):
+        x, xd, force = y[:5], y[5:10], y[10:13]
+        cur = np.asarray(current(t, x, xd, force), float)
+        J = arms(x[:3])
+        ap = np.where(cur >= 0, coef[:, C_AREA1], coef[:, C_AREA2])
+        fdot = coef[:, C_STIFF] * (ap * coef[:, C_KQKI] * cur - coef[:, C_KCT] * force
+                                   - ap * ap * J * xd[:3])
+        return np.concatenate([xd, model.accelerations(x, xd, J * force), fdot])
+
+    x0 = np.asarray(x0, float)
+    if force0 is None:
+        force0 = model.gravity(x0)[:3] / arms(x0[:3])  # holds the pose at rest (H7)
+    y0 = np.concatenate([x0, np.zeros(5), np.asarray(force0, float)])
+    return solve_ivp(rhs, (0.0, t_end), y0, method="LSODA", t_eval=t_eval, rtol=rtol,
+                     atol=atol)
+
+
+def holding_currents(model: AssumedModeModel, preset, x0) -> np.ndarray:
+    """Valve currents that hold the AMM at rest at x0 (the leakage make-up flow)."""
+    from hdfrms_mj.plant.actuators import C_AREA1, C_AREA2, C_KCT, C_KQKI, ActuatorSet
+    from hdfrms_mj.plant.geometry import moment_arm
+
+    coef = ActuatorSet.from_preset(preset).coef
+    x0 = np.asarray(x0, float)
+    J = np.ones(3)
+    for j, cyl in ((1, preset.cylinder2), (2, preset.cylinder3)):
+        J[j] = moment_arm(x0[j], cyl.mount_previous_m, cyl.mount_driven_m, cyl.mount_offset_rad)
+    force = model.gravity(x0)[:3] / J
+    ap = np.where(force >= 0, coef[:, C_AREA1], coef[:, C_AREA2])
+    return coef[:, C_KCT] * force / (ap * coef[:, C_KQKI])

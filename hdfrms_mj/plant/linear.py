@@ -31,8 +31,8 @@ def _dofs(arm: ArmModel, boundary: str) -> np.ndarray:
     return np.array(([arm.joint_dof[2]] if boundary == PINNED else []) + hinges)
 
 
-def link3_frequencies_hz(arm: ArmModel, boundary: str, count: int = 2) -> np.ndarray:
-    """First ``count`` bending frequencies of link 3 in Hz, from MuJoCo's M and K."""
+def _blocks(arm: ArmModel, boundary: str):
+    """(M, K, dofs) of link 3's sub-system at the straight pose."""
     model = arm.model
     data = _straight_data(arm)
     full = np.zeros((model.nv, model.nv))
@@ -40,6 +40,12 @@ def link3_frequencies_hz(arm: ArmModel, boundary: str, count: int = 2) -> np.nda
     dofs = _dofs(arm, boundary)
     mass = full[np.ix_(dofs, dofs)]
     stiffness = np.diag([model.jnt_stiffness[model.dof_jntid[d]] for d in dofs])
+    return mass, stiffness, dofs
+
+
+def link3_frequencies_hz(arm: ArmModel, boundary: str, count: int = 2) -> np.ndarray:
+    """First ``count`` bending frequencies of link 3 in Hz, from MuJoCo's M and K."""
+    mass, stiffness, _ = _blocks(arm, boundary)
     omega2 = np.sort(eigh(stiffness, mass, eigvals_only=True))
     if boundary == PINNED:
         omega2 = omega2[1:]  # the rigid rotation about the pin
@@ -68,14 +74,8 @@ def link3_damping_ratios(arm: ArmModel, boundary: str, count: int = 2) -> np.nda
     These are the continuous-time ratios; the ``discrete`` integrator adds about
     omega h / 2 of numerical (backward-Euler) damping on top (0.24 % on mode 1 at no payload).
     """
-    model = arm.model
-    data = _straight_data(arm)
-    full = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, full)
-    dofs = _dofs(arm, boundary)
-    mass = full[np.ix_(dofs, dofs)]
-    stiffness = np.diag([model.jnt_stiffness[model.dof_jntid[d]] for d in dofs])
-    damping = np.diag(model.dof_damping[dofs])
+    mass, stiffness, dofs = _blocks(arm, boundary)
+    damping = np.diag(arm.model.dof_damping[dofs])
     n = len(dofs)
     minv = np.linalg.inv(mass)
     state = np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ stiffness, -minv @ damping]])

@@ -182,6 +182,16 @@ class _ArmTask(base.Task):
     def before_step(self, action, physics):
         physics.set_valve_command(action)
 
+    @staticmethod
+    def sensor_observations(physics) -> collections.OrderedDict:
+        """What the arm's sensors give, common to every task."""
+        obs = collections.OrderedDict()
+        obs["joint_angles"] = physics.joint_angles()
+        obs["joint_rates"] = physics.joint_rates()
+        obs["load_pressures"] = physics.load_pressures()
+        obs["modal"] = physics.modal_readings()
+        return obs
+
 
 class Track(_ArmTask):
     """Follow theta_d(t) of the paper; reward: mean tolerance of the joint errors."""
@@ -210,11 +220,7 @@ class Track(_ArmTask):
 
     def get_observation(self, physics):
         th, rate = self.reference(physics)
-        obs = collections.OrderedDict()
-        obs["joint_angles"] = physics.joint_angles()
-        obs["joint_rates"] = physics.joint_rates()
-        obs["load_pressures"] = physics.load_pressures()
-        obs["modal"] = physics.modal_readings()
+        obs = self.sensor_observations(physics)
         obs["reference"] = np.concatenate([th, rate])
         return obs
 
@@ -243,12 +249,7 @@ class SuppressVibration(_ArmTask):
         super().initialize_episode(physics)
 
     def get_observation(self, physics):
-        obs = collections.OrderedDict()
-        obs["joint_angles"] = physics.joint_angles()
-        obs["joint_rates"] = physics.joint_rates()
-        obs["load_pressures"] = physics.load_pressures()
-        obs["modal"] = physics.modal_readings()
-        return obs
+        return self.sensor_observations(physics)
 
     def get_reward(self, physics):
         modal = physics.modal_readings()
@@ -277,11 +278,7 @@ class Reach(_ArmTask):
         super().initialize_episode(physics)
 
     def get_observation(self, physics):
-        obs = collections.OrderedDict()
-        obs["joint_angles"] = physics.joint_angles()
-        obs["joint_rates"] = physics.joint_rates()
-        obs["load_pressures"] = physics.load_pressures()
-        obs["modal"] = physics.modal_readings()
+        obs = self.sensor_observations(physics)
         obs["target_offset"] = self._target - physics.tip_position()
         return obs
 
