@@ -480,7 +480,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="the headline run: 600 kg, uncertainty, composite control")
     run_options(p, with_scenario=False)
-    p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    p.add_argument("--out", default="videos/demo", help="output folder (default videos/demo)")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("render", help="replay a saved run into a video")
