@@ -155,3 +155,25 @@ def test_timescale_report_matches_the_closed_forms_of_hazard_h12(paper):
     assert heavy["bending_clamped_hz"][0] == pytest.approx(2.315, rel=1e-3)
     assert max(light["leakage_damping_pole_per_s"][1:]) == pytest.approx(1.1e3, rel=0.05)
     assert any("fails (H12a)" in s for s in r["separations"])
+
+
+def test_uncertainty_keeps_the_bound_and_sat_chatters_less_than_sgn(paper):
+    """Paper section 5.2 uncertainties at 600 kg; the servo's sat against sgn (Figure 11)."""
+    from hdfrms_mj.runs.closed_loop import Uncertainty
+    from hdfrms_mj.runs.execute import high_frequency_current
+
+    cfg = RunConfig(paper, "paper", 10, PayloadSchedule.constant(600.0), duration_s=10.0,
+                    uncertainty=Uncertainty(), seed=1)
+    logs = {}
+    for switching in ("sat", "sgn"):
+        ctl = make_controller("composite", cfg, switching=switching)
+        logs[switching] = ClosedLoop(cfg, ctl).run()
+    log = logs["sat"]
+    e = (log["theta"] - log["theta_ref"])[log["t"] >= 3.0]
+    assert np.all(np.sqrt(np.mean(e**2, axis=0)) < 0.01)
+    assert np.abs(e).max() < 0.05
+    hf_sat = np.array(high_frequency_current(logs["sat"]))
+    hf_sgn = np.array(high_frequency_current(logs["sgn"]))
+    print(f"high-frequency current (RMS of I minus its 20 ms mean): sat {hf_sat} A, "
+          f"sgn {hf_sgn} A, ratio sgn / sat {hf_sgn / hf_sat}")
+    assert np.all(hf_sat <= hf_sgn) and hf_sgn[1] > 2 * hf_sat[1]
