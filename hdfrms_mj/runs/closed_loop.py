@@ -92,6 +92,7 @@ class ClosedLoop:
         self.plant = Plant(cfg.preset, cfg.fidelity, cfg.segments, cfg.payload)
         self.controller = controller
         self.rng = np.random.default_rng(cfg.seed)
+        self._views = None
         arm = self.plant.arm
         self._hq = slice(int(arm.hinge_qpos[0]), int(arm.hinge_qpos[-1]) + 1)
         self._hd = slice(int(arm.hinge_dof[0]), int(arm.hinge_dof[-1]) + 1)
@@ -101,6 +102,12 @@ class ClosedLoop:
     def _measure(self, noise) -> Measurement:
         plug = self.plant.plugin
         data = self.plant.datas[0]
+        if self.cfg.fidelity == "paper" and not noise:
+            # views into the plugin's and MuJoCo's arrays, updated in place every step
+            if self._views is None:
+                self._views = Measurement(plug.theta[0], plug.theta_dot[0], plug.force[0],
+                                          data.qpos[self._hq], data.qvel[self._hd])
+            return self._views
         force = plug.force[0] if self.cfg.fidelity == "paper" else plug.actuator_force[0]
         m = Measurement(plug.theta[0], plug.theta_dot[0], force, data.qpos[self._hq],
                         data.qvel[self._hd])
