@@ -274,29 +274,14 @@ def simulate_hydraulic(model: AssumedModeModel, preset, x0, t_end: float, curren
     """
     from scipy.integrate import solve_ivp
 
-    from hdfrms_mj.plant.actuators import (
-        C_AREA1,
-        C_AREA2,
-        C_DIRECT,
-        C_KCT,
-        C_KQKI,
-        C_MOUNT_A,
-        C_MOUNT_B,
-        C_OFFSET,
-        C_STIFF,
-        ActuatorSet,
-    )
-    from hdfrms_mj.plant.geometry import moment_arm
+    from hdfrms_mj.design.decomposition import moment_arms
+    from hdfrms_mj.plant.actuators import C_AREA1, C_AREA2, C_KCT, C_KQKI, C_STIFF, ActuatorSet
 
-    coef = ActuatorSet.from_preset(preset).coef
+    act = ActuatorSet.from_preset(preset)
+    coef = act.coef
 
     def arms(theta):
-        out = np.ones(3)
-        for j in range(3):
-            if coef[j, C_DIRECT] < 0.5:
-                out[j] = moment_arm(theta[j], coef[j, C_MOUNT_A], coef[j, C_MOUNT_B],
-                                    coef[j, C_OFFSET])
-        return out
+        return moment_arms(act, theta)
 
     def rhs(t, y):
         x, xd, force = y[:5], y[5:10], y[10:13]
@@ -317,14 +302,13 @@ def simulate_hydraulic(model: AssumedModeModel, preset, x0, t_end: float, curren
 
 def holding_currents(model: AssumedModeModel, preset, x0) -> np.ndarray:
     """Valve currents that hold the AMM at rest at x0 (the leakage make-up flow)."""
+    from hdfrms_mj.design.decomposition import moment_arms
     from hdfrms_mj.plant.actuators import C_AREA1, C_AREA2, C_KCT, C_KQKI, ActuatorSet
-    from hdfrms_mj.plant.geometry import moment_arm
 
-    coef = ActuatorSet.from_preset(preset).coef
+    act = ActuatorSet.from_preset(preset)
+    coef = act.coef
     x0 = np.asarray(x0, float)
-    J = np.ones(3)
-    for j, cyl in ((1, preset.cylinder2), (2, preset.cylinder3)):
-        J[j] = moment_arm(x0[j], cyl.mount_previous_m, cyl.mount_driven_m, cyl.mount_offset_rad)
+    J = moment_arms(act, x0[:3])
     force = model.gravity(x0)[:3] / J
     ap = np.where(force >= 0, coef[:, C_AREA1], coef[:, C_AREA2])
     return coef[:, C_KCT] * force / (ap * coef[:, C_KQKI])
