@@ -262,6 +262,62 @@ def composite_kernel(t, dt, theta, theta_dot, force, hinge, hinge_rate, ref, rig
         last_current[j] = total
 
 
+# packed layout of the compiled step (one buffer of constants, one of state; offsets in L):
+# Python calls one function with 14 arguments instead of 65, which is most of the step's cost
+CONST_FIELDS = ("ref", "rigid", "coef", "f_ref", "xi", "lam", "directions", "eigenvalues",
+                "scales", "w_low", "w_high", "q_diag", "r_diag", "asmc_eps", "asmc_lam",
+                "asmc_ups", "i_vib", "k2", "vel_source", "scalars", "pinv")
+STATE_FIELDS = ("w", "psi_hat", "gains", "f_hat", "acc", "prev_rate", "last_current",
+                "prev_target", "target_rate", "start_gap", "q_static", "scratch_m",
+                "scratch_h", "scratch_g", "grad", "eta")
+# order of the "scalars" field
+SCALARS = ("dt", "delta", "t1", "phi", "use_sgn", "slow_law", "alpha", "learn", "vib_on",
+           "q_ref", "omega_ref", "tau_acc", "rate_ff", "blend_tau", "pinv_ff", "decouple")
+
+
+@njit(cache=True)
+def composite_step(t, first, theta, theta_dot, force, hinge, hinge_rate, C, S, L,
+                   out_parts, out_total, out_q, out_diag):
+    """composite_kernel on the packed buffers (see CONST_FIELDS, STATE_FIELDS)."""
+    n = hinge.shape[0]
+    ncoef = (L[3] - L[2]) // 3
+    sc = C[L[19]:L[20]]
+    o = 21  # the state offsets follow the 21 constant ones
+    composite_kernel(
+        t, sc[0], theta, theta_dot, force, hinge, hinge_rate,
+        C[L[0]:L[1]].reshape((4, 3)), C[L[1]:L[2]], C[L[2]:L[3]].reshape((3, ncoef)),
+        sc[1], C[L[3]:L[4]], sc[2], C[L[4]:L[5]], C[L[5]:L[6]], sc[3], sc[4] > 0.5,
+        int(sc[5]),
+        C[L[6]:L[7]].reshape((8, 6)), C[L[7]:L[8]], C[L[8]:L[9]], S[L[o]:L[o + 1]],
+        C[L[9]:L[10]], C[L[10]:L[11]], C[L[11]:L[12]], C[L[12]:L[13]], sc[6], sc[7] > 0.5,
+        C[L[13]:L[14]], C[L[14]:L[15]], C[L[15]:L[16]], S[L[o + 1]:L[o + 2]],
+        sc[8] > 0.5, S[L[o + 2]:L[o + 3]].reshape((3, 4)), C[L[20]:L[20] + 2 * n].reshape((2, n)),
+        sc[9], sc[10], C[L[16]:L[17]],
+        S[L[o + 3]:L[o + 4]], S[L[o + 4]:L[o + 5]], S[L[o + 5]:L[o + 6]], sc[11],
+        S[L[o + 6]:L[o + 7]], S[L[o + 7]:L[o + 8]], S[L[o + 8]:L[o + 9]], first, sc[12],
+        C[L[18]:L[19]] > 0.5, C[L[17]:L[18]], sc[13], S[L[o + 9]:L[o + 10]].reshape((2, 3)),
+        sc[14], sc[15] > 0.5, S[L[o + 10]:L[o + 11]],
+        out_parts, out_total, out_q, out_diag, S[L[o + 11]:L[o + 12]].reshape((3, 3)),
+        S[L[o + 12]:L[o + 13]], S[L[o + 13]:L[o + 14]], S[L[o + 14]:L[o + 15]].reshape((8, 6)),
+        S[L[o + 15]:L[o + 16]])
+
+
+def _pack(fields):
+    """One float buffer holding the arrays, the views onto it and the start offsets."""
+    sizes = [np.asarray(a).size for _, a in fields]
+    buf = np.zeros(int(sum(sizes)))
+    views, offsets, off = {}, [], 0
+    for (name, a), size in zip(fields, sizes, strict=True):
+        a = np.asarray(a, float)
+        view = buf[off:off + size].reshape(a.shape)
+        view[...] = a
+        views[name] = view
+        offsets.append(off)
+        off += size
+    offsets.append(off)
+    return buf, views, offsets
+
+
 class CompositeController:
     """ADP (or ASMC) + LQR + ASMC servo on valve currents; see the module docstring."""
 
@@ -382,22 +438,22 @@ class CompositeController:
     # ---- run ---------------------------------------------------------------------------------
     def reset(self, theta0=None) -> None:
         cfg = self.config
-        self.w = self.critic.w0.copy()
-        self.f_hat = np.zeros(3)
-        self.psi_hat = np.zeros(3)
-        self.acc = np.zeros(3)
-        self.prev_rate = np.zeros(3)
-        self.last_current = np.zeros(3)
-        self.prev_target = np.zeros(3)
-        self.target_rate = np.zeros(3)
-        self.gains = np.zeros((3, 4))
-        self.q_static = np.zeros(2)
-        self.steps = 0
-        self.start_gap = np.zeros((2, 3))
+        start_gap = np.zeros((2, 3))
         if theta0 is not None:
             th_d, rate_d, _ = self.reference.at(0.0)
-            self.start_gap[0] = np.asarray(theta0, float) - th_d  # the arm starts at rest
-            self.start_gap[1] = -rate_d
+            start_gap[0] = np.asarray(theta0, float) - th_d  # the arm starts at rest
+            start_gap[1] = -rate_d
+        state = {"w": self.critic.w0, "psi_hat": np.zeros(3), "gains": np.zeros((3, 4)),
+                 "f_hat": np.zeros(3), "acc": np.zeros(3), "prev_rate": np.zeros(3),
+                 "last_current": np.zeros(3), "prev_target": np.zeros(3),
+                 "target_rate": np.zeros(3), "start_gap": start_gap, "q_static": np.zeros(2),
+                 "scratch_m": np.zeros((3, 3)), "scratch_h": np.zeros(3),
+                 "scratch_g": np.zeros(3), "grad": np.zeros((8, 6)), "eta": np.zeros(8)}
+        self._S, views, s_offsets = _pack([(k, state[k]) for k in STATE_FIELDS])
+        for name in ("w", "psi_hat", "gains", "f_hat", "acc", "prev_rate", "last_current",
+                     "prev_target", "target_rate", "start_gap", "q_static"):
+            setattr(self, name, views[name])  # the controller's state is the buffer
+        self.steps = 0
         self._scr = (np.zeros((3, 3)), np.zeros(3), np.zeros(3), np.zeros((8, 6)), np.zeros(8))
         self._qd = np.diag(self.critic.Q).copy()
         self._rd = np.diag(self.critic.R).copy()
@@ -407,7 +463,26 @@ class CompositeController:
         self._alam = np.asarray(cfg.asmc_lambda, float)
         self._aups = np.asarray(cfg.asmc_upsilon, float)
         self._slow = SLOW_ADP if cfg.slow_law == "adp" else SLOW_ASMC
-        self._kernel = composite_kernel
+        scalars = {"dt": self.dt, "delta": cfg.delta_m, "t1": self.t1, "phi": cfg.phi,
+                   "use_sgn": float(cfg.switching == "sgn"), "slow_law": float(self._slow),
+                   "alpha": self.critic.alpha, "learn": float(cfg.learn),
+                   "vib_on": float(cfg.vibration), "q_ref": Q_REF_M,
+                   "omega_ref": self.omega_ref, "tau_acc": cfg.accel_filter_s,
+                   "rate_ff": cfg.rate_feedforward, "blend_tau": cfg.start_blend_s,
+                   "pinv_ff": cfg.pinv_feedforward, "decouple": float(cfg.decouple)}
+        const = {"ref": self._ref, "rigid": self.rigid, "coef": self.coef, "f_ref": self.f_ref,
+                 "xi": self._xi, "lam": self._lam, "directions": self.critic.directions,
+                 "eigenvalues": self.critic.eigenvalues, "scales": self.critic.scales,
+                 "w_low": self.critic.w_low, "w_high": self.critic.w_high, "q_diag": self._qd,
+                 "r_diag": self._rd, "asmc_eps": self._aeps, "asmc_lam": self._alam,
+                 "asmc_ups": self._aups, "i_vib": self.i_vib, "k2": self._k2,
+                 "vel_source": self.velocity_source.astype(float),
+                 "scalars": np.array([scalars[k] for k in SCALARS]),
+                 "pinv": self.estimator.pinv}
+        self._C, _, c_offsets = _pack([(k, const[k]) for k in CONST_FIELDS])
+        # offsets: 21 constant starts, then the pinv start again is L[20], then the state
+        self._L = np.array(c_offsets[:-1] + s_offsets, dtype=np.int64)
+        self._kernel = composite_step
         if theta0 is not None and cfg.vibration:
             self._schedule(np.asarray(theta0, float))
 
@@ -417,24 +492,13 @@ class CompositeController:
             self._schedule(m.theta)
         if self.steps == 0:
             self.prev_rate[:] = m.theta_dot
-        mm, hh, gg, grad, eta = self._scr
-        self._kernel(
-            t, self.dt, m.theta, m.theta_dot, m.actuator_force, m.hinge_angles, m.hinge_rates,
-            self._ref, self.rigid, self.coef, cfg.delta_m, self.f_ref, self.t1, self._xi,
-            self._lam, cfg.phi, cfg.switching == "sgn", self._slow,
-            self.critic.directions, self.critic.eigenvalues, self.critic.scales, self.w,
-            self.critic.w_low, self.critic.w_high, self._qd, self._rd, self.critic.alpha,
-            cfg.learn, self._aeps, self._alam, self._aups, self.psi_hat,
-            cfg.vibration, self.gains, self.estimator.pinv, Q_REF_M, self.omega_ref,
-            self.i_vib, self.f_hat, self.acc, self.prev_rate, cfg.accel_filter_s,
-            self.last_current, self.prev_target, self.target_rate, self.steps == 0,
-            cfg.rate_feedforward, self.velocity_source, self._k2, cfg.start_blend_s,
-            self.start_gap, cfg.pinv_feedforward, cfg.decouple, self.q_static,
-            self.parts, self.current, self.modal, self.diagnostics, mm, hh, gg, grad, eta)
+        self._kernel(t, self.steps == 0, m.theta, m.theta_dot, m.actuator_force,
+                     m.hinge_angles, m.hinge_rates, self._C, self._S, self._L, self.parts,
+                     self.current, self.modal, self.diagnostics)
         self.steps += 1
-        if self.steps == 1 and len(composite_kernel.signatures) == 1:
-            # skip the dispatcher's type resolution of 65 arguments on every later step
-            self._kernel = composite_kernel.overloads[composite_kernel.signatures[0]].entry_point
+        if self.steps == 1 and len(composite_step.signatures) == 1:
+            # skip the dispatcher's type resolution on every later step
+            self._kernel = composite_step.overloads[composite_step.signatures[0]].entry_point
         return self.current
 
     @property
