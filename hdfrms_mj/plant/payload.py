@@ -116,6 +116,8 @@ class PayloadDriver:
     def update(self, t: float) -> float:
         """Apply the schedule at time t (seconds); return the mass in force."""
         s = self.schedule
+        if s.kind == CONSTANT and self._applied is not None:
+            return self._applied
         if s.kind == RAMP and s.start_s < t < s.end_s:
             if t + 1e-12 >= self._next_update:
                 self.set_mass(s.mass_at(t))

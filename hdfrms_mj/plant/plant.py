@@ -81,6 +81,7 @@ class Plant:
         self.actuators = ActuatorSet.from_preset(preset)
         self.plugin = HydraulicPlugin(self.actuators, fidelity, batch, self.arm.model.opt.timestep,
                                       self.arm.joint_qpos, self.arm.joint_dof)
+        self.plugin.bind(self.models, self.datas)
         self.dt = float(self.arm.model.opt.timestep)
         self.steps = 0
         self._bad = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADCTRL),
@@ -121,7 +122,9 @@ class Plant:
             mujoco.mj_step(model, data)
         self.plugin.after_step(self.datas)
         self.steps += 1
-        self._check(t)
+        # a bad acceleration is caught at its step; everything else within 10 steps (1 ms)
+        if self.steps % 10 == 0 or self.datas[0].warning[self._bad[0]].number:
+            self._check(t)
 
     def _check(self, t: float) -> None:
         for b, data in enumerate(self.datas):

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from hdfrms_mj.errors import DivergenceError, HdfrmsError
 from hdfrms_mj.plant import hydraulics_paper, hydraulics_physical
@@ -49,6 +50,22 @@ PAPER = "paper"
 PHYSICAL = "physical"
 MAX_PAPER_PRESSURE_PA = 1e10
 FIDELITIES = (PAPER, PHYSICAL)
+
+
+@njit(cache=True)
+def _write_actuation(force, damping, arm, ctrl, dof_damping):
+    """ctrl = F*, dof_damping = J^2 d (one simulation)."""
+    for j in range(force.shape[1]):
+        ctrl[j] = force[0, j]
+        dof_damping[j] = arm[0, j] * arm[0, j] * damping[0, j]
+
+
+@njit(cache=True)
+def _applied_torque(force, damping, arm, theta_dot, out):
+    """tau = J (F* - d J theta_dot+): the torque MuJoCo applied over the step."""
+    for b in range(force.shape[0]):
+        for j in range(force.shape[1]):
+            out[b, j] = arm[b, j] * (force[b, j] - damping[b, j] * arm[b, j] * theta_dot[b, j])
 
 
 class HydraulicPlugin:
@@ -148,13 +165,41 @@ class HydraulicPlugin:
                                                 c[C_OFFSET])
 
     # ---- the step -----------------------------------------------------------------------
+    def bind(self, models, datas) -> None:
+        """Work on MjData's own arrays (one simulation): theta and theta_dot become views of
+        qpos and qvel, and the step writes ctrl and dof_damping without copies."""
+        if self.batch != 1:
+            return
+        model, data = models[0], datas[0]
+        self._bound = data
+        self.theta = data.qpos[self._q].reshape(1, self.n)
+        self.theta_dot = data.qvel[self._d].reshape(1, self.n)
+        self._ctrl = data.ctrl
+        self._dof_damping = model.dof_damping[self._d]
+
+    _bound = None
+
     def before_step(self, models, datas, current: np.ndarray) -> None:
         """Compute this step's actuator forces and implicit damping and write them."""
+        if self._bound is not datas[0]:
+            self.bind(models, datas)
+        if self.batch == 1:  # bound: theta and theta_dot are MjData's
+            self.current[:] = current  # (3,) or (1, 3)
+            self._predict()
+            _write_actuation(self.predicted_force, self.damping, self.arm, self._ctrl,
+                             self._dof_damping)
+            return
         self.current[:] = current
         q, d = self._q, self._d
         for b in range(self.batch):
             self.theta[b] = datas[b].qpos[q]
             self.theta_dot[b] = datas[b].qvel[d]
+        self._predict()
+        for b in range(self.batch):
+            datas[b].ctrl[:] = self.predicted_force[b]
+            models[b].dof_damping[d] = self.arm[b] * self.arm[b] * self.damping[b]
+
+    def _predict(self) -> None:
         coef = self.actuators.coef
         if self.fidelity == PAPER:
             hydraulics_paper.predict(self.force, self.theta, self.current, coef, self.h,
@@ -164,18 +209,16 @@ class HydraulicPlugin:
                                         coef, self.actuators.fluid, self.h,
                                         self.predicted_force, self.damping, self.arm,
                                         self.length)
-        for b in range(self.batch):
-            datas[b].ctrl[:] = self.predicted_force[b]
-            models[b].dof_damping[d] = self.arm[b] * self.arm[b] * self.damping[b]
 
     def after_step(self, datas) -> None:
         """Advance the hydraulic state to the end of the step MuJoCo just took."""
-        q, d = self._q, self._d
-        for b in range(self.batch):
-            self.theta[b] = datas[b].qpos[q]
-            self.theta_dot[b] = datas[b].qvel[d]
-        applied = self.predicted_force - self.damping * self.arm * self.theta_dot
-        np.multiply(self.arm, applied, out=self.torque)
+        if self.batch != 1:
+            q, d = self._q, self._d
+            for b in range(self.batch):
+                self.theta[b] = datas[b].qpos[q]
+                self.theta_dot[b] = datas[b].qvel[d]
+        _applied_torque(self.predicted_force, self.damping, self.arm, self.theta_dot,
+                        self.torque)
         if self.fidelity == PAPER:
             hydraulics_paper.commit(self.predicted_force, self.damping, self.arm,
                                     self.theta_dot, self.force)
@@ -183,7 +226,7 @@ class HydraulicPlugin:
             hydraulics_physical.commit(self.pressure, self.length, self.theta, self.current,
                                        self.actuators.coef, self.actuators.fluid, self.h,
                                        self.relief_flow, self.length_new)
-            self.length[:] = self.length_new
+            self.length, self.length_new = self.length_new, self.length
 
     def check(self, time_s: float) -> None:
         """Raise DivergenceError if the hydraulic state is not finite, or (paper fidelity,
