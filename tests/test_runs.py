@@ -196,3 +196,22 @@ def test_compare_scenario_plots_adp_against_asmc(tmp_path, capsys):
     assert len(hf["sat"]) == 3 and len(hf["sgn"]) == 3
     for png in ("comparison.png", "currents_sat_vs_sgn.png"):
         assert (out / png).stat().st_size > 10000
+
+
+@pytest.mark.parametrize("argv", [
+    ["demo", "--out", "{blocked}/demo"],
+    ["table4", "--json", "{missing}/t4.json"],
+    ["bench", "--json", "{missing}/bench.json"],
+    ["render", "{log}", "--out", "{missing}/v.mp4"],
+])
+def test_commands_reject_unwritable_outputs_before_working(tmp_path, capsys, argv):
+    blocked = tmp_path / "file"
+    blocked.write_text("x")
+    log = tmp_path / "log.npz"
+    np.savez(log, t=np.zeros(2), qpos=np.zeros((2, 13)), payload=np.zeros(2),
+             model_xml=np.array("<mujoco/>"))
+    argv = [a.format(blocked=blocked, missing=tmp_path / "missing", log=log) for a in argv]
+    started = time.perf_counter()
+    line = _one_line_error(capsys, argv)
+    assert time.perf_counter() - started < 20  # refused before simulating
+    assert "cannot" in line or "not a writable" in line or "does not exist" in line

@@ -132,3 +132,10 @@ def test_pid_policy_beats_random_on_track():
     # printed for the record: pytest -s shows both means
     print(f"PID mean {np.mean(pid_scores):.3f}, random mean {np.mean(random_scores):.3f}")
     assert np.mean(pid_scores) > np.mean(random_scores) + 0.3
+
+
+def test_paper_fidelity_is_selectable():
+    env = suite.load("track", task_kwargs={"random": 0, "fidelity": "paper", "preset": "paper"})
+    steps = _random_steps(env, n=50)
+    assert all(np.all(np.isfinite(ts.observation["joint_angles"])) for ts in steps)
+    assert env.physics._fidelity == "paper"
