@@ -177,3 +177,17 @@ def test_uncertainty_keeps_the_bound_and_sat_chatters_less_than_sgn(paper):
     print(f"high-frequency current (RMS of I minus its 20 ms mean): sat {hf_sat} A, "
           f"sgn {hf_sgn} A, ratio sgn / sat {hf_sgn / hf_sat}")
     assert np.all(hf_sat <= hf_sgn) and hf_sgn[1] > 2 * hf_sat[1]
+
+
+def test_fused_fast_path_gives_the_same_log_as_the_general_path(paper):
+    from hdfrms_mj.runs.closed_loop import Uncertainty
+
+    logs = []
+    for fast in (True, False):
+        cfg = RunConfig(paper, "paper", 10, PayloadSchedule.step(600.0, 200.0, 0.1),
+                        duration_s=0.3, uncertainty=Uncertainty(), seed=3)
+        loop = ClosedLoop(cfg, make_controller("composite", cfg))
+        loop.fast_path = fast
+        logs.append(loop.run())
+    for key in ("theta", "current", "current_parts", "load_pressure", "qpos", "q", "payload"):
+        np.testing.assert_array_equal(logs[0][key], logs[1][key], err_msg=key)

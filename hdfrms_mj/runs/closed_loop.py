@@ -86,6 +86,8 @@ def make_controller(name: str, cfg: RunConfig, **options):
 class ClosedLoop:
     """One run of a controller on the MuJoCo plant."""
 
+    fast_path = True  # fused compiled steps for the composite controller in paper fidelity
+
     def __init__(self, cfg: RunConfig, controller):
         self.cfg = cfg
         cfg.payload.check_within(cfg.duration_s)
@@ -120,6 +122,33 @@ class ClosedLoop:
                                 m.hinge_angles)), m.hinge_rates)
         return m
 
+    def _log_row(self, log, row, t, m, current, data, progress, load_pressure=None) -> int:
+        ctl, plant = self.controller, self.plant
+        log["t"][row] = t
+        log["theta"][row] = m.theta
+        log["theta_ref"][row] = self.cfg.reference.at(t)[0]
+        modal = getattr(ctl, "modal", None)
+        if modal is not None:
+            log["q"][row] = modal[:2]
+        log["load_pressure"][row] = (plant.plugin.load_pressure[0] if load_pressure is None
+                                     else load_pressure)
+        log["current"][row] = current[0]
+        parts = getattr(ctl, "parts", None)
+        if parts is not None:
+            log["current_parts"][row] = parts
+        weights = getattr(ctl, "critic_weights", None)
+        if weights is not None:
+            log["critic_weights"][row] = weights
+        log["payload"][row] = plant.payloads[0].mass_kg
+        log["qpos"][row] = data.qpos
+        if "chamber_pressure" in log:
+            log["chamber_pressure"][row] = plant.plugin.pressure[0]
+            # a relief or anti-cavitation valve passed flow: the limit is hit
+            log["pressure_limited"][row] = np.any(plant.plugin.relief_flow[0] != 0.0, axis=1)
+        if progress is not None and (row + 1) % 1000 == 0:
+            progress(t)
+        return row + 1
+
     def run(self, progress=None) -> dict:
         cfg, plant, ctl = self.cfg, self.plant, self.controller
         hold = plant.reset(cfg.theta0)
@@ -150,11 +179,60 @@ class ClosedLoop:
         data = plant.datas[0]
         row = 0
         started = time.perf_counter()
-        peak_pressure = 0.0
+        from controllers.composite import CompositeController
+
+        fast = (self.fast_path and isinstance(ctl, CompositeController) and cfg.fidelity == "paper"
+                and cfg.sensor_noise == 0 and plant.batch == 1)
+        if fast:
+            from hdfrms_mj.runs import fast_step
+
+            plug, model = plant.plugin, plant.models[0]
+            coef, h = plug.actuators.coef, plug.h
+            offset = np.zeros(3)
+            every = ctl.config.schedule_every if ctl.config.vibration else 0
+            pre, post = fast_step.pre, fast_step.post
+            constant_payload = cfg.payload.kind == "constant"
+            import mujoco
+        unc_current = np.zeros(3)
         try:
             for n in range(steps + 1):
                 t = n * plant.dt
                 m = self._measure(cfg.sensor_noise > 0)
+                if fast:
+                    if every and ctl.steps % every == 0:
+                        ctl._schedule(m.theta)
+                    if ctl.steps == 0:
+                        ctl.prev_rate[:] = m.theta_dot
+                    if unc is not None and unc.scale and t >= next_draw:
+                        r = self.rng.uniform(0, 1, 6)
+                        next_draw = t + unc.hold_s
+                        offset[:] = unc.force(t, r) / self._c_nominal
+                        data.qfrc_applied[arm.joint_dof] = unc.psi(t, r)
+                    # the reading before this step's current (as the general path logs it)
+                    lp = plug.load_pressure[0].copy() if n % LOG_EVERY == 0 else None
+                    pre(t, ctl.steps == 0, plug.theta, plug.theta_dot, m.actuator_force,
+                        m.hinge_angles, m.hinge_rates, ctl._C, ctl._S, ctl._L, ctl.parts,
+                        ctl.current, ctl.modal, ctl.diagnostics, offset, plug.force,
+                        plug.current, coef, h, plug.predicted_force, plug.damping, plug.arm,
+                        plug._ctrl, plug._dof_damping)
+                    if ctl.steps == 0:
+                        pre, post = fast_step.entry(fast_step.pre), fast_step.entry(
+                            fast_step.post)
+                    ctl.steps += 1
+                    current[0] = plug.current[0]
+                    if n % LOG_EVERY == 0:
+                        row = self._log_row(log, row, t, m, current, data, progress, lp)
+                    if n == steps:
+                        break
+                    if not constant_payload:
+                        plant.payloads[0].update(t)
+                    mujoco.mj_step(model, data)
+                    ok = post(plug.predicted_force, plug.damping, plug.arm, plug.theta_dot,
+                              plug.force, plug.torque)
+                    plant.steps += 1
+                    if not ok or plant.steps % 10 == 0 or data.warning[plant._bad[0]].number:
+                        plant._check(t)
+                    continue
                 cmd = ctl(t, m)
                 current[0] = cmd
                 if unc is not None and unc.scale:
@@ -168,33 +246,7 @@ class ClosedLoop:
                     current[0] = cmd + unc_current
                     data.qfrc_applied[arm.joint_dof] = disturbance_torque
                 if n % LOG_EVERY == 0:
-                    ref = cfg.reference.at(t)[0]
-                    log["t"][row] = t
-                    log["theta"][row] = m.theta
-                    log["theta_ref"][row] = ref
-                    modal = getattr(ctl, "modal", None)
-                    if modal is not None:
-                        log["q"][row] = modal[:2]
-                    log["load_pressure"][row] = plant.plugin.load_pressure[0]
-                    log["current"][row] = current[0]
-                    parts = getattr(ctl, "parts", None)
-                    if parts is not None:
-                        log["current_parts"][row] = parts
-                    weights = getattr(ctl, "critic_weights", None)
-                    if weights is not None:
-                        log["critic_weights"][row] = weights
-                    log["payload"][row] = plant.payloads[0].mass_kg
-                    log["qpos"][row] = data.qpos
-                    if "chamber_pressure" in log:
-                        log["chamber_pressure"][row] = plant.plugin.pressure[0]
-                        # a relief or anti-cavitation valve passed flow: the limit is hit
-                        log["pressure_limited"][row] = np.any(
-                            plant.plugin.relief_flow[0] != 0.0, axis=1)
-                    peak_pressure = max(peak_pressure, float(np.abs(
-                        plant.plugin.load_pressure[0]).max()))
-                    row += 1
-                    if progress is not None and row % 1000 == 0:
-                        progress(t)
+                    row = self._log_row(log, row, t, m, current, data, progress)
                 if n == steps:
                     break
                 plant.step(current)
