@@ -133,10 +133,12 @@ def composite_kernel(t, dt, theta, theta_dot, force, hinge, hinge_rate, ref, rig
     """One step of the composite law; see the module docstring. Writes out_parts (3, 3):
     rows slow, vibration, servo; out_total (3,); out_q (4,) = q, q_dot."""
     # reference (sinusoids) and errors
-    e = np.empty(6)
-    thd = np.empty(3)
-    thd_d = np.empty(3)
-    thd_dd = np.empty(3)
+    # work arrays are views of eta's tail (scratch of 8 + 21): no allocation on the hot path
+    work = eta[8:]
+    e = work[0:6]
+    thd = work[6:9]
+    thd_d = work[9:12]
+    thd_dd = work[12:15]
     # start blend: the tracked reference leaves the initial state at rest and merges with
     # theta_d critically (b = (1 + s) e^-s, c = t e^-s, s = t / tau)
     bb = bd = bdd = cc = cd = cdd = 0.0
@@ -159,7 +161,7 @@ def composite_kernel(t, dt, theta, theta_dot, force, hinge, hinge_rate, ref, rig
         acc[j] += (dt / (tau_acc + dt)) * (raw - acc[j])
         prev_rate[j] = theta_dot[j]
     # ---- slow subsystem: acceleration-level command v ----
-    v = np.empty(3)
+    v = work[15:18]
     if slow_law == 0:
         critic_gradient(e, directions, eigenvalues, scales, grad)
         adp_control(grad, w, r_diag, v)
@@ -175,13 +177,13 @@ def composite_kernel(t, dt, theta, theta_dot, force, hinge, hinge_rate, ref, rig
                     s += grad[k, i] * e[3 + i] + grad[k, 3 + i] * (acc[i] - thd_dd[i])
                 eta[k] = s
             update_weights(w, eta, cost, alpha, dt, w_low, w_high)
-        accel = np.empty(3)
+        accel = work[18:21]
         for j in range(3):
-            accel[j] = thd_dd[j] + (0.0 if vel_source[j] else v[j])
+            accel[j] = thd_dd[j] + (0.0 if vel_source[j] > 0.5 else v[j])
     else:
         # paper eq. 86: theta_r_dot = theta_d_dot + lambda (theta_d - theta),
         # s = theta_r_dot - theta_dot
-        accel = np.empty(3)
+        accel = work[18:21]
         for j in range(3):
             s = thd_d[j] - asmc_lam[j] * e[j] - theta_dot[j]
             psi_hat[j] += dt * asmc_ups[j] * s
@@ -227,7 +229,7 @@ def composite_kernel(t, dt, theta, theta_dot, force, hinge, hinge_rate, ref, rig
             pinv_rate = tau_d * djdth * theta_dot[j] * (delta * delta - arm * arm) / (den * den)
         ap = coef[j, C_AREA1] if last_current[j] >= 0.0 else coef[j, C_AREA2]
         kqki, kct, c = coef[j, C_KQKI], coef[j, C_KCT], coef[j, C_STIFF]
-        if vel_source[j]:
+        if vel_source[j] > 0.5:
             # velocity-source joint: keep the valve's leakage damping on the rate error
             # and command the rate; v / k2 is the critic's command as a rate correction
             ydot = arm * (thd_d[j] + v[j] / k2[j])
@@ -295,7 +297,7 @@ def composite_step(t, first, theta, theta_dot, force, hinge, hinge_rate, C, S, L
         sc[9], sc[10], C[L[16]:L[17]],
         S[L[o + 3]:L[o + 4]], S[L[o + 4]:L[o + 5]], S[L[o + 5]:L[o + 6]], sc[11],
         S[L[o + 6]:L[o + 7]], S[L[o + 7]:L[o + 8]], S[L[o + 8]:L[o + 9]], first, sc[12],
-        C[L[18]:L[19]] > 0.5, C[L[17]:L[18]], sc[13], S[L[o + 9]:L[o + 10]].reshape((2, 3)),
+        C[L[18]:L[19]], C[L[17]:L[18]], sc[13], S[L[o + 9]:L[o + 10]].reshape((2, 3)),
         sc[14], sc[15] > 0.5, S[L[o + 10]:L[o + 11]],
         out_parts, out_total, out_q, out_diag, S[L[o + 11]:L[o + 12]].reshape((3, 3)),
         S[L[o + 12]:L[o + 13]], S[L[o + 13]:L[o + 14]], S[L[o + 14]:L[o + 15]].reshape((8, 6)),
@@ -448,7 +450,7 @@ class CompositeController:
                  "last_current": np.zeros(3), "prev_target": np.zeros(3),
                  "target_rate": np.zeros(3), "start_gap": start_gap, "q_static": np.zeros(2),
                  "scratch_m": np.zeros((3, 3)), "scratch_h": np.zeros(3),
-                 "scratch_g": np.zeros(3), "grad": np.zeros((8, 6)), "eta": np.zeros(8)}
+                 "scratch_g": np.zeros(3), "grad": np.zeros((8, 6)), "eta": np.zeros(8 + 21)}
         self._S, views, s_offsets = _pack([(k, state[k]) for k in STATE_FIELDS])
         for name in ("w", "psi_hat", "gains", "f_hat", "acc", "prev_rate", "last_current",
                      "prev_target", "target_rate", "start_gap", "q_static"):

@@ -126,7 +126,7 @@ class Plant:
         if self.steps % 10 == 0 or self.datas[0].warning[self._bad[0]].number:
             self._check(t)
 
-    def _check(self, t: float) -> None:
+    def _check(self, t: float, full: bool = False) -> None:
         for b, data in enumerate(self.datas):
             bad = [k for k in self._bad if data.warning[k].number]
             if bad or not math.isfinite(data.qvel.sum()):
@@ -138,7 +138,7 @@ class Plant:
                     f"simulation {b} diverged at t = {t:.4f} s (step {self.steps}): "
                     f"non-finite or huge {what} at {where}"
                 )
-        self.plugin.check(t)
+        self.plugin.check(t, full)
 
     # ---- readings (what sensors give) -------------------------------------------------------
     def theta(self) -> np.ndarray:

@@ -228,7 +228,7 @@ class HydraulicPlugin:
                                        self.relief_flow, self.length_new)
             self.length, self.length_new = self.length_new, self.length
 
-    def check(self, time_s: float) -> None:
+    def check(self, time_s: float, full: bool = False) -> None:
         """Raise DivergenceError if the hydraulic state is not finite, or (paper fidelity,
         which has no pressure limit) if a load pressure exceeds 10 GPa, far outside any
         physical range."""
@@ -240,7 +240,7 @@ class HydraulicPlugin:
                 f"(simulation {bad[0]}, actuator {self.names[bad[1] % self.n]})"
             )
         self._checks += 1
-        if self.fidelity == PAPER and self._checks % 50 == 0:
+        if self.fidelity == PAPER and (full or self._checks % 50 == 0):
             lp = np.abs(self.load_pressure)
             if lp.max() > MAX_PAPER_PRESSURE_PA:
                 b, j = np.unravel_index(int(np.argmax(lp)), lp.shape)

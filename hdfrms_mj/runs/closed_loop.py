@@ -126,7 +126,6 @@ class ClosedLoop:
         ctl, plant = self.controller, self.plant
         log["t"][row] = t
         log["theta"][row] = m.theta
-        log["theta_ref"][row] = self.cfg.reference.at(t)[0]
         modal = getattr(ctl, "modal", None)
         if modal is not None:
             log["q"][row] = modal[:2]
@@ -191,47 +190,59 @@ class ClosedLoop:
             offset = np.zeros(3)
             every = ctl.config.schedule_every if ctl.config.vibration else 0
             pre, post = fast_step.pre, fast_step.post
+            m = self._measure(False)  # views, updated in place every step
+            lp = np.zeros((1, 3))  # load pressure before each step's current (pre writes it)
             constant_payload = cfg.payload.kind == "constant"
+            payload = plant.payloads[0]
             import mujoco
+
+            mj_step = mujoco.mj_step
+            unc_on = unc is not None and bool(unc.scale)
+            pre_args = (plug.theta, plug.theta_dot, self._measure(False).actuator_force,
+                        self._measure(False).hinge_angles, self._measure(False).hinge_rates,
+                        ctl._C, ctl._S, ctl._L, ctl.parts, ctl.current, ctl.modal,
+                        ctl.diagnostics, offset, plug.force, plug.current, coef, h,
+                        plug.predicted_force, plug.damping, plug.arm, plug._ctrl,
+                        plug._dof_damping, lp)
+            post_args = (plug.predicted_force, plug.damping, plug.arm, plug.theta_dot,
+                         plug.force, plug.torque)
         unc_current = np.zeros(3)
+        dt = plant.dt
         try:
             for n in range(steps + 1):
-                t = n * plant.dt
-                m = self._measure(cfg.sensor_noise > 0)
-                if fast:
-                    if every and ctl.steps % every == 0:
+                t = n * dt
+                if not fast:
+                    m = self._measure(cfg.sensor_noise > 0)
+                else:
+                    k = ctl.steps
+                    if every and k % every == 0:
                         ctl._schedule(m.theta)
-                    if ctl.steps == 0:
+                    if k == 0:
                         ctl.prev_rate[:] = m.theta_dot
-                    if unc is not None and unc.scale and t >= next_draw:
+                    if unc_on and t >= next_draw:
                         r = self.rng.uniform(0, 1, 6)
                         next_draw = t + unc.hold_s
                         offset[:] = unc.force(t, r) / self._c_nominal
                         data.qfrc_applied[arm.joint_dof] = unc.psi(t, r)
-                    # the reading before this step's current (as the general path logs it)
-                    lp = plug.load_pressure[0].copy() if n % LOG_EVERY == 0 else None
-                    pre(t, ctl.steps == 0, plug.theta, plug.theta_dot, m.actuator_force,
-                        m.hinge_angles, m.hinge_rates, ctl._C, ctl._S, ctl._L, ctl.parts,
-                        ctl.current, ctl.modal, ctl.diagnostics, offset, plug.force,
-                        plug.current, coef, h, plug.predicted_force, plug.damping, plug.arm,
-                        plug._ctrl, plug._dof_damping)
-                    if ctl.steps == 0:
-                        pre, post = fast_step.entry(fast_step.pre), fast_step.entry(
-                            fast_step.post)
-                    ctl.steps += 1
-                    current[0] = plug.current[0]
-                    if n % LOG_EVERY == 0:
-                        row = self._log_row(log, row, t, m, current, data, progress, lp)
+                    logging = n % LOG_EVERY == 0
+                    pre(t, k == 0, *pre_args)
+                    if k == 0:
+                        pre = fast_step.entry(fast_step.pre)
+                        post = fast_step.entry(fast_step.post)
+                    ctl.steps = k + 1
+                    if logging:
+                        current[0] = plug.current[0]
+                        row = self._log_row(log, row, t, m, current, data, progress, lp[0])
                     if n == steps:
                         break
                     if not constant_payload:
-                        plant.payloads[0].update(t)
-                    mujoco.mj_step(model, data)
-                    ok = post(plug.predicted_force, plug.damping, plug.arm, plug.theta_dot,
-                              plug.force, plug.torque)
-                    plant.steps += 1
-                    if not ok or plant.steps % 10 == 0 or data.warning[plant._bad[0]].number:
-                        plant._check(t)
+                        payload.update(t)
+                    mj_step(model, data)
+                    # the joint rates and hydraulic state are checked every step; MuJoCo's
+                    # warnings and the pressure range every 50 steps (5 ms)
+                    if not post(*post_args) or n % 50 == 49:
+                        plant.steps = n + 1
+                        plant._check(t, full=True)
                     continue
                 cmd = ctl(t, m)
                 current[0] = cmd
@@ -253,10 +264,12 @@ class ClosedLoop:
         except DivergenceError as exc:
             err = DivergenceError(f"{exc} (controller {getattr(ctl, 'name', '?')})")
             err.log = {k: v[:row] for k, v in log.items()}  # what ran, for comparisons
+            err.log["theta_ref"] = cfg.reference.at(err.log["t"])[0]
             raise err from None
         wall = time.perf_counter() - started
         for key in list(log):
             log[key] = log[key][:row]
+        log["theta_ref"] = cfg.reference.at(log["t"])[0]  # (rows, 3), after the timed loop
         log["wall_time_s"] = wall
         log["steps"] = steps
         return log

@@ -21,7 +21,9 @@ from hdfrms_mj.plant.plugin import _applied_torque, _write_actuation
 @njit(cache=True)
 def pre(t, first, theta, theta_dot, force_meas, hinge, hinge_rate, C, S, L, parts, ctl_current,
         modal, diag, offset, force, current, coef, h, predicted, damping, arm, ctrl,
-        dof_damping):
+        dof_damping, load_pressure):
+    # the load-pressure reading of the state at t (before this step's current is applied)
+    hydraulics_paper.load_pressure(force, current, coef, load_pressure)
     composite_step(t, first, theta[0], theta_dot[0], force_meas, hinge, hinge_rate, C, S, L,
                    parts, ctl_current, modal, diag)
     for j in range(current.shape[1]):
@@ -35,7 +37,7 @@ def post(predicted, damping, arm, theta_dot, force, torque) -> bool:
     _applied_torque(predicted, damping, arm, theta_dot, torque)
     hydraulics_paper.commit(predicted, damping, arm, theta_dot, force)
     for j in range(force.shape[1]):
-        if not math.isfinite(force[0, j]):
+        if not (math.isfinite(force[0, j]) and math.isfinite(theta_dot[0, j])):
             return False
     return True
 
