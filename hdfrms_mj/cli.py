@@ -153,9 +153,12 @@ def cmd_rig(args) -> int:
     run = rig.simulate(spec, dt)
     costs = rig.measure_costs(spec, dt)
     summary = {"steps": run.steps, "dt_s": run.dt_s, "wall_time_s": run.wall_time_s,
-               "us_per_step": 1e6 * run.wall_time_s / run.steps, **costs}
+               "us_per_step": 1e6 * run.wall_time_s / run.steps,
+               "bare_us_per_step": costs["bare_us_per_step"],
+               "plugin_us_per_step": run.plugin_us_per_step,
+               "plugin_still_us_per_step": costs["plugin_us_per_step"]}
     summary["ratio_to_bare_plus_plugin"] = summary["us_per_step"] / (
-        costs["bare_us_per_step"] + costs["plugin_us_per_step"])
+        costs["bare_us_per_step"] + run.plugin_us_per_step)
     ref = None
     if args.reference:
         ref = rig.reference(spec, run.t)
@@ -171,7 +174,8 @@ def cmd_rig(args) -> int:
     plot_rig(run, ref, out / "rig.png")
     print(f"rig {spec.source}: {run.steps} steps of {run.dt_s:g} s in {run.wall_time_s:.2f} s "
           f"({summary['us_per_step']:.1f} us/step; bare mj_step {costs['bare_us_per_step']:.1f}"
-          f" + plugin {costs['plugin_us_per_step']:.1f} us)")
+          f" + plugin {run.plugin_us_per_step:.1f} us; ratio "
+          f"{summary['ratio_to_bare_plus_plugin']:.2f})")
     if ref is not None:
         print(f"  against the SciPy reference: angle {summary['max_angle_error_rad']:.2e} rad, "
               f"pressure {summary['max_pressure_error_pa'] / 1e3:.2f} kPa (max)")

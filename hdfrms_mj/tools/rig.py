@@ -326,6 +326,7 @@ class RigRun:
     steps: int
     dt_s: float
     wall_time_s: float
+    plugin_us_per_step: float = 0.0
 
     def as_arrays(self) -> dict:
         return {k: getattr(self, k) for k in ("t", "theta", "theta_dot", "y", "y_dot", "p1",
@@ -354,8 +355,15 @@ def simulate(spec: RigSpec, dt: float | None = None, p_cap0: float | None = None
     n_out = steps // every + 1
     out = {k: np.zeros(n_out) for k in ("t", "theta", "theta_dot", "y", "y_dot", "p1", "p2")}
     schedule = spec.valve["schedule"]
+    times = np.array([ts for ts, _ in schedule])
+    values = np.array([xv for _, xv in schedule])
+    # the spool of every step, looked up once (piecewise constant from each switch time)
+    spool = values[np.searchsorted(times, np.arange(steps) * dt + 1e-12, side="right") - 1]
     current = np.zeros((1, 1))
     models, datas = [model], [data]
+    before, after, step = plugin.before_step, plugin.after_step, mujoco.mj_step
+    clock = time.perf_counter
+    plugin_s = 0.0
     row = 0
     started = time.perf_counter()
     for n in range(steps + 1):
@@ -369,12 +377,18 @@ def simulate(spec: RigSpec, dt: float | None = None, p_cap0: float | None = None
             row += 1
         if n == steps:
             break
-        current[0, 0] = spool_at(schedule, n * dt)
-        plugin.before_step(models, datas, current)
-        mujoco.mj_step(model, data)
-        plugin.after_step(datas)
+        current[0, 0] = spool[n]
+        t0 = clock()
+        before(models, datas, current)
+        t1 = clock()
+        step(model, data)
+        t2 = clock()
+        after(datas)
+        plugin_s += (t1 - t0) + (clock() - t2)
     wall = time.perf_counter() - started
-    return RigRun(**out, steps=steps, dt_s=dt, wall_time_s=wall)
+    run = RigRun(**out, steps=steps, dt_s=dt, wall_time_s=wall)
+    run.plugin_us_per_step = 1e6 * plugin_s / max(steps, 1)  # the plugin alone, in this run
+    return run
 
 
 def reference(spec: RigSpec, t_eval=None, p_cap0: float | None = None) -> RigRun:
@@ -441,8 +455,9 @@ def reference(spec: RigSpec, t_eval=None, p_cap0: float | None = None) -> RigRun
 
 
 def measure_costs(spec: RigSpec, dt: float | None = None, steps: int = 20000) -> dict:
-    """Per-step cost of the rig, of a bare mj_step of the same model and of the plugin alone,
-    measured in the same process (their ratio is what to compare, not absolute times)."""
+    """Per-step cost of a bare mj_step of the same model and of the plugin alone on a still
+    rig, measured in the same process (their ratio is what to compare, not absolute times).
+    The plugin's cost in the moving run (Newton iterates more) is in the run itself."""
     dt = float(spec.run["dt_s"] if dt is None else dt)
     model = mujoco.MjModel.from_xml_string(rig_xml(spec, dt))
     data = mujoco.MjData(model)
