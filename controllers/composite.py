@@ -456,7 +456,6 @@ class CompositeController:
                      "prev_target", "target_rate", "start_gap", "q_static"):
             setattr(self, name, views[name])  # the controller's state is the buffer
         self.steps = 0
-        self._scr = (np.zeros((3, 3)), np.zeros(3), np.zeros(3), np.zeros((8, 6)), np.zeros(8))
         self._qd = np.diag(self.critic.Q).copy()
         self._rd = np.diag(self.critic.R).copy()
         self._xi = np.asarray(cfg.xi, float)

@@ -32,7 +32,6 @@ import numpy as np
 import tomllib
 
 from hdfrms_mj.errors import HdfrmsError
-from hdfrms_mj.plant import hydraulics_physical
 from hdfrms_mj.plant.actuators import (
     C_AREA1,
     C_AREA2,
@@ -290,14 +289,6 @@ def rig_xml(spec: RigSpec, dt: float) -> str:
 """
 
 
-def spool_at(schedule, t: float) -> float:
-    xv = schedule[0][1]
-    for ts, v in schedule:
-        if t + 1e-12 >= ts:
-            xv = v
-    return xv
-
-
 def initial_pressures(spec: RigSpec) -> tuple[float, float]:
     """(p_cap, p_rod) at t = 0: p_rod as given, p_cap from static equilibrium."""
     bm, c = spec.boom, spec.cylinder
@@ -479,12 +470,3 @@ def measure_costs(spec: RigSpec, dt: float | None = None, steps: int = 20000) ->
         plugin.after_step([data])
     alone = (time.perf_counter() - t0) / steps
     return {"bare_us_per_step": bare * 1e6, "plugin_us_per_step": alone * 1e6}
-
-
-def chamber_flows(spec: RigSpec, pressure, xv):
-    """Q_cap, Q_rod (m^3/s) for logs: the plugin's own orifice law."""
-    act = actuator_set(spec)
-    out = np.zeros((1, 1, 3))
-    hydraulics_physical.chamber_flows(np.asarray(pressure, float).reshape(1, 1, 2),
-                                      np.array([[xv]]), act.coef, act.fluid, out)
-    return out[0, 0, :2]
