@@ -341,23 +341,29 @@ def cmd_demo(args) -> int:
 
 
 def cmd_render(args) -> int:
-    import zipfile
-
-    import numpy as np
-
+    from hdfrms_mj.outputs.run_log import load_run_log
     from hdfrms_mj.outputs.video import render_frames, write_video
 
-    try:
-        log = dict(np.load(args.log, allow_pickle=False))
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
-        raise HdfrmsError(f"{args.log}: not a readable run log ({exc})") from None
-    missing = [k for k in ("t", "qpos", "payload", "model_xml") if k not in log]
-    if missing:
-        raise HdfrmsError(f"{args.log}: not an hdfrms run log (missing {', '.join(missing)})")
     _check_output_file(args.out)
+    log = load_run_log(args.log)
     frames = render_frames(log, _float(args.exaggeration, "--exaggeration"))
     write_video(frames, args.out)
     print(f"wrote {args.out} ({len(frames)} frames)")
+    return 0
+
+
+def cmd_view(args) -> int:
+    """Serve a saved run in MuJoCo Studio's web viewer (playback, no simulation)."""
+    from hdfrms_mj.outputs.run_log import load_run_log
+    from hdfrms_mj.viewer.serve import serve
+
+    log = load_run_log(args.log)  # every problem with the file ends here, before serving
+    try:
+        port = int(args.port)
+    except ValueError:
+        raise HdfrmsError(f"--port {args.port!r} is not an integer") from None
+    serve(log, args.log, host=args.host, port=port, open_browser=not args.no_browser,
+          playing=not args.paused)
     return 0
 
 
@@ -492,6 +498,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="the .mp4 to write")
     p.add_argument("--exaggeration", default="1", help="deflection factor")
     p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("view", help="play a saved run back in the browser (MuJoCo Studio)")
+    p.add_argument("log", help="log.npz of hdfrms run")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="interface to listen on (default 127.0.0.1: this machine only)")
+    p.add_argument("--port", default="0", help="port (default 0: the first free from 8080)")
+    p.add_argument("--no-browser", action="store_true", help="only print the URL")
+    p.add_argument("--paused", action="store_true", help="start paused on the first frame")
+    p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("table4", help="the six Table 4 cases, ours beside the paper's")
     p.add_argument("--json", help="write the numbers to this file")

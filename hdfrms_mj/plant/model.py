@@ -188,8 +188,9 @@ def build_xml(
     <flag contact="disable"/>
   </option>
   <size memory="4M"/>
+  <statistic center="0 0 {0.12 * (L1 + reach):.4f}" extent="{1.7 * (L1 + reach):.4f}"/>
   <visual>
-    <global offwidth="1280" offheight="720"/>
+    <global offwidth="1280" offheight="720" azimuth="90" elevation="-10"/>
     <quality shadowsize="2048"/>
     <map znear="0.01" zfar="200"/>
   </visual>

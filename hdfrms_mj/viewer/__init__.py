@@ -1,0 +1,5 @@
+"""``hdfrms view``: playback of saved runs in MuJoCo Studio's web viewer.
+
+``playback`` (which frame, and the Studio sim plugin that shows it), ``panel`` (the plot
+panel), ``serve`` (the web viewer on loopback).
+"""
