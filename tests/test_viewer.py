@@ -10,6 +10,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.request
 from pathlib import Path
@@ -158,7 +159,9 @@ def test_a_bad_log_ends_with_one_line_and_no_server(tmp_path, short_log, kind):
 # -- the server -----------------------------------------------------------------------------
 
 def _start(log, *args, env=None):
-    """(process, url) of a running ``hdfrms view``, once it has printed its URL."""
+    """(process, line, url) of a running ``hdfrms view``, once it has printed its URL. Studio
+    saves its window layout under HOME: a fresh one each time, the user's is left alone."""
+    env = env or dict(os.environ, HOME=tempfile.mkdtemp(prefix="hdfrms-view-home-"))
     proc = _view(str(log), "--no-browser", "--paused", *args, env=env)
     deadline = time.monotonic() + 60
     line = ""
