@@ -280,6 +280,8 @@ def cmd_scenarios(args) -> int:
 
 
 def cmd_run(args) -> int:
+    import numpy as np
+
     from hdfrms_mj.errors import DivergenceError
     from hdfrms_mj.outputs.files import ensure_writable_dir
     from hdfrms_mj.outputs.plots import plot_comparison, plot_switching
@@ -289,12 +291,36 @@ def cmd_run(args) -> int:
     exaggeration = _float(args.exaggeration, "--exaggeration")
     out = ensure_writable_dir(args.out)
     options = {"switching": "sgn"} if getattr(args, "sgn", False) else {}
+    plant = getattr(args, "plant", None) or "mujoco"
+    if plant not in ("mujoco", "amm"):
+        raise HdfrmsError(f"--plant '{plant}' must be mujoco or amm")
+    if plant == "amm" and scenario.fidelity != "paper":
+        raise HdfrmsError("the AMM plant has paper-fidelity hydraulics only (--fidelity paper)")
+    if getattr(args, "compare_amm", False) and plant == "amm":
+        raise HdfrmsError("--compare-amm compares the MuJoCo plant with the AMM: drop --plant amm")
     bar, update = _progress(scenario.duration_s, scenario.name)
     try:
-        log, metrics = run_scenario(scenario, progress=update, **options)
+        log, metrics = run_scenario(scenario, progress=update, plant=plant, **options)
     finally:
         bar.close()
     extra = []
+    if getattr(args, "compare_amm", False):
+        if scenario.fidelity != "paper":
+            raise HdfrmsError("--compare-amm needs --fidelity paper (the AMM plant's)")
+        bar, update = _progress(scenario.duration_s, "AMM plant")
+        try:
+            amm_log, amm_metrics = run_scenario(scenario, progress=update, plant="amm",
+                                                **options)
+        finally:
+            bar.close()
+        metrics["amm_plant"] = {
+            **{k: amm_metrics[k] for k in ("rmse", "rmse_steady", "max_tip_deflection_m",
+                                           "wall_time_s")},
+            "max_theta_difference_rad": np.abs(log["theta"] - amm_log["theta"]).max(0).tolist(),
+            "max_q1_difference_m": float(np.abs(log["q"][:, 0] - amm_log["q"][:, 0]).max())}
+        plot_comparison({"MuJoCo plant": log, "AMM plant": amm_log}, out / "plants.png",
+                        modal=True)
+        extra.append(out / "plants.png")
     if scenario.comparator:
         bar, update = _progress(scenario.duration_s, scenario.comparator)
         try:
@@ -481,6 +507,10 @@ def build_parser() -> argparse.ArgumentParser:
                            help="servo switching with sgn instead of sat (paper Figure 11)")
             p.add_argument("--compare-switching", action="store_true",
                            help="also run with sgn and plot the currents against sat")
+            p.add_argument("--plant", help="mujoco (default) or amm: the assumed-mode model "
+                           "in the same loop")
+            p.add_argument("--compare-amm", action="store_true",
+                           help="also run on the AMM plant and plot the two (plants.png)")
         p.add_argument("--exaggeration", default="1", help="deflection factor in the video")
 
     p = sub.add_parser("run", help="run a scenario: metrics.json, log.npz, plots, video")

@@ -182,6 +182,9 @@ class AssumedModeModel:
     # ---- dynamics --------------------------------------------------------------------------
     def mass_matrix(self, x) -> np.ndarray:
         pos, jac, mass = self._points(np.asarray(x, float))
+        return self._mass_matrix(pos, jac, mass)
+
+    def _mass_matrix(self, pos, jac, mass) -> np.ndarray:
         jr, jz = jac[0], jac[1]
         M = np.einsum("n,ni,nj->ij", mass, jr, jr) + np.einsum("n,ni,nj->ij", mass, jz, jz)
         M[0, 0] += self.yaw_fixed + np.sum(mass * pos[0] ** 2)
@@ -192,10 +195,20 @@ class AssumedModeModel:
         _, jac, mass = self._points(np.asarray(x, float))
         return self.g * (mass @ jac[1])
 
+    def dynamics(self, x, xd):
+        """(M, b, g) at one state from one pass over the mass points (what a time stepper
+        needs; the same numbers as mass_matrix, bias and gravity)."""
+        x, xd = np.asarray(x, float), np.asarray(xd, float)
+        pos, jac, mass, acc = self._points(x, xd)
+        return (self._mass_matrix(pos, jac, mass), self._bias(x, xd, pos, jac, mass, acc),
+                self.g * (mass @ jac[1]))
+
     def bias(self, x, xd) -> np.ndarray:
         """Coriolis and centripetal terms b(x, x_d)."""
         x, xd = np.asarray(x, float), np.asarray(xd, float)
-        pos, jac, mass, acc = self._points(x, xd)
+        return self._bias(x, xd, *self._points(x, xd))
+
+    def _bias(self, x, xd, pos, jac, mass, acc) -> np.ndarray:
         rho = pos[0]
         rho_dot = jac[0] @ xd
         th1d = xd[0]

@@ -82,18 +82,24 @@ def plot_weights(log, path):
     _save(fig, path)
 
 
-def plot_comparison(logs: dict, path):
+def plot_comparison(logs: dict, path, modal: bool = False):
+    """Joint errors of several runs (and, with ``modal``, their first modal coordinate)."""
     plt = _plt()
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    rows = 4 if modal else 3
+    fig, axes = plt.subplots(rows, 1, figsize=(9, 2.7 * rows), sharex=True)
     for name, log in logs.items():
         for j in range(3):
             axes[j].plot(log["t"], log["theta"][:, j] - log["theta_ref"][:, j], lw=1,
                          label=name)
+        if modal:
+            axes[3].plot(log["t"], 1e3 * log["q"][:, 0], lw=1, label=name)
     for j in range(3):
         axes[j].set_ylabel(f"{JOINT_LABELS[j]}\nerror (rad)")
         axes[j].set_yscale("symlog", linthresh=1e-3)
+    if modal:
+        axes[3].set_ylabel("q1 (mm of tip)")
     axes[0].legend()
-    axes[2].set_xlabel("t (s)")
+    axes[-1].set_xlabel("t (s)")
     fig.tight_layout()
     _save(fig, path)
 

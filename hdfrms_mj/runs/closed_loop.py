@@ -63,6 +63,7 @@ class RunConfig:
     sensor_noise: float = 0.0  # std of joint-angle noise (rad); rates and forces scaled alike
     seed: int = 0
     reference: SinusoidReference = field(default_factory=SinusoidReference.paper)
+    plant: str = "mujoco"  # or "amm": the assumed-mode model in the same loop (amm_plant.py)
 
 
 def make_controller(name: str, cfg: RunConfig, **options):
@@ -84,14 +85,25 @@ def make_controller(name: str, cfg: RunConfig, **options):
 
 
 class ClosedLoop:
-    """One run of a controller on the MuJoCo plant."""
+    """One run of a controller on the MuJoCo plant (or, ``cfg.plant = "amm"``, on the
+    assumed-mode model, :mod:`hdfrms_mj.runs.amm_plant`)."""
 
     fast_path = True  # fused compiled steps for the composite controller in paper fidelity
 
     def __init__(self, cfg: RunConfig, controller):
         self.cfg = cfg
         cfg.payload.check_within(cfg.duration_s)
-        self.plant = Plant(cfg.preset, cfg.fidelity, cfg.segments, cfg.payload)
+        if cfg.plant == "amm":
+            from hdfrms_mj.runs.amm_plant import AmmPlant
+
+            if cfg.fidelity != "paper":
+                raise HdfrmsError("the AMM plant has paper-fidelity hydraulics only "
+                                  "(--fidelity paper)")
+            self.plant = AmmPlant(cfg.preset, cfg.segments, cfg.payload)
+        elif cfg.plant == "mujoco":
+            self.plant = Plant(cfg.preset, cfg.fidelity, cfg.segments, cfg.payload)
+        else:
+            raise HdfrmsError(f"plant '{cfg.plant}' must be mujoco or amm")
         self.controller = controller
         self.rng = np.random.default_rng(cfg.seed)
         self._views = None
@@ -181,7 +193,7 @@ class ClosedLoop:
         from controllers.composite import CompositeController
 
         fast = (self.fast_path and isinstance(ctl, CompositeController) and cfg.fidelity == "paper"
-                and cfg.sensor_noise == 0 and plant.batch == 1)
+                and cfg.sensor_noise == 0 and plant.batch == 1 and cfg.plant == "mujoco")
         if fast:
             from hdfrms_mj.runs import fast_step
 

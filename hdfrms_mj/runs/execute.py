@@ -10,25 +10,28 @@ from hdfrms_mj.runs.metrics import run_metrics
 from hdfrms_mj.runs.scenarios import Scenario
 
 
-def run_config(s: Scenario) -> RunConfig:
-    return RunConfig(
+def run_config(s: Scenario, plant: str = "mujoco") -> RunConfig:
+    return RunConfig(plant=plant,
         preset=load_preset(s.preset), fidelity=s.fidelity, segments=s.segments,
         payload=s.payload, duration_s=s.duration_s, theta0=s.theta0_rad,
         uncertainty=Uncertainty(scale=s.uncertainty_scale) if s.uncertainty else None,
         seed=s.seed)
 
 
-def run_scenario(s: Scenario, controller: str | None = None, progress=None, **options):
-    """(log, metrics) of one scenario with its controller (or ``controller``); ``options``
-    go to the controller's configuration (e.g. switching="sgn")."""
-    cfg = run_config(s)
+def run_scenario(s: Scenario, controller: str | None = None, progress=None,
+                 plant: str = "mujoco", **options):
+    """(log, metrics) of one scenario with its controller (or ``controller``) on ``plant``
+    (mujoco, or amm: the assumed-mode model); ``options`` go to the controller's
+    configuration (e.g. switching="sgn")."""
+    cfg = run_config(s, plant)
     name = controller or s.controller
     ctl = make_controller(name, cfg, **options)
     loop = ClosedLoop(cfg, ctl)
     log = loop.run(progress=progress)
     log["model_xml"] = np.array(loop.plant.arm.xml)
     metrics = {
-        "scenario": s.name, "controller": name, "fidelity": s.fidelity, "preset": s.preset,
+        "scenario": s.name, "controller": name, "plant": plant, "fidelity": s.fidelity,
+        "preset": s.preset,
         "payload": s.payload.initial_kg, "payload_schedule": s.payload.kind,
         "segments": s.segments, "seed": s.seed, "duration_s": s.duration_s,
         "dt_s": s.dt_s, "steps": int(log["steps"]), "wall_time_s": float(log["wall_time_s"]),
