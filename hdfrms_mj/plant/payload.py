@@ -126,6 +126,18 @@ class PayloadDriver:
             self.set_mass(s.mass_at(t))
         return self._applied
 
+    def changes_at(self, t: float) -> bool:
+        """Whether ``update(t)`` would change anything (the mass or, during a ramp, the time
+        of the next update): a compiled loop runs up to such an instant and hands back."""
+        s = self.schedule
+        if self._applied is None:
+            return True
+        if s.kind == CONSTANT:
+            return False
+        if s.kind == RAMP and s.start_s < t < s.end_s:
+            return t + 1e-12 >= self._next_update
+        return s.mass_at(t) != self._applied
+
     @property
     def mass_kg(self) -> float:
         return self.model.body_mass[self.body]

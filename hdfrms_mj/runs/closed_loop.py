@@ -21,6 +21,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from controllers.measurement import Measurement, SinusoidReference
 from hdfrms_mj.design.decomposition import hydraulic_coefficients
@@ -32,6 +33,18 @@ from hdfrms_mj.plant.plant import PAPER_INITIAL_THETA, Plant
 LOG_EVERY = 10  # steps: a log row every 1 ms
 
 
+@njit(cache=True)
+def uncertainty_terms(t, r, scale, psi, force):
+    """The paper's psi (N m) and F (sigma1 units) at time t for draws r (6,), into psi and
+    force (3,) each (section 5.2, hazard H10)."""
+    psi[0] = scale * (0.001 * math.sin(1.5 * t) + 0.0004 * r[0])
+    psi[1] = scale * (0.0005 * math.cos(t) + 0.0005 * r[1])
+    psi[2] = scale * (0.0005 * math.sin(0.5 * t) + 0.0005 * r[2])
+    force[0] = scale * (0.001 * math.cos(5 * t) + 0.001 * r[3])
+    force[1] = scale * (0.001 * math.sin(3.5 * t) + 0.001 * r[4])
+    force[2] = scale * (0.001 * math.sin(4 * t) + 0.001 * r[5])
+
+
 @dataclass
 class Uncertainty:
     """The paper's psi and F (section 5.2), scaled by ``scale`` (0 switches them off)."""
@@ -39,15 +52,16 @@ class Uncertainty:
     scale: float = 1.0
     hold_s: float = 1e-3
 
+    def _terms(self, t, r):
+        psi, force = np.zeros(3), np.zeros(3)
+        uncertainty_terms(float(t), np.asarray(r, float), float(self.scale), psi, force)
+        return psi, force
+
     def psi(self, t, r):
-        return self.scale * np.array([0.001 * math.sin(1.5 * t) + 0.0004 * r[0],
-                                      0.0005 * math.cos(t) + 0.0005 * r[1],
-                                      0.0005 * math.sin(0.5 * t) + 0.0005 * r[2]])
+        return self._terms(t, r)[0]
 
     def force(self, t, r):
-        return self.scale * np.array([0.001 * math.cos(5 * t) + 0.001 * r[3],
-                                      0.001 * math.sin(3.5 * t) + 0.001 * r[4],
-                                      0.001 * math.sin(4 * t) + 0.001 * r[5]])
+        return self._terms(t, r)[1]
 
 
 @dataclass
@@ -182,98 +196,24 @@ class ClosedLoop:
         if cfg.fidelity == "physical":
             log["chamber_pressure"] = np.zeros((n_log, 3, 2))
             log["pressure_limited"] = np.zeros((n_log, 3), bool)
-        unc = cfg.uncertainty
-        r = self.rng.uniform(0, 1, 6)
-        next_draw = 0.0
-        disturbance_torque = np.zeros(3)
-        current = np.zeros((1, 3))
-        data = plant.datas[0]
-        row = 0
-        started = time.perf_counter()
         from controllers.composite import CompositeController
 
-        fast = (self.fast_path and isinstance(ctl, CompositeController) and cfg.fidelity == "paper"
-                and cfg.sensor_noise == 0 and plant.batch == 1 and cfg.plant == "mujoco")
-        if fast:
+        fused = (self.fast_path and isinstance(ctl, CompositeController)
+                 and cfg.fidelity == "paper" and cfg.sensor_noise == 0 and plant.batch == 1
+                 and cfg.plant == "mujoco")
+        if fused:
             from hdfrms_mj.runs import fast_step
 
-            plug, model = plant.plugin, plant.models[0]
-            coef, h = plug.actuators.coef, plug.h
-            offset = np.zeros(3)
-            every = ctl.config.schedule_every if ctl.config.vibration else 0
-            pre, post = fast_step.pre, fast_step.post
-            m = self._measure(False)  # views, updated in place every step
-            lp = np.zeros((1, 3))  # load pressure before each step's current (pre writes it)
-            constant_payload = cfg.payload.kind == "constant"
-            payload = plant.payloads[0]
-            import mujoco
-
-            mj_step = mujoco.mj_step
-            unc_on = unc is not None and bool(unc.scale)
-            pre_args = (plug.theta, plug.theta_dot, self._measure(False).actuator_force,
-                        self._measure(False).hinge_angles, self._measure(False).hinge_rates,
-                        ctl._C, ctl._S, ctl._L, ctl.parts, ctl.current, ctl.modal,
-                        ctl.diagnostics, offset, plug.force, plug.current, coef, h,
-                        plug.predicted_force, plug.damping, plug.arm, plug._ctrl,
-                        plug._dof_damping, lp)
-            post_args = (plug.predicted_force, plug.damping, plug.arm, plug.theta_dot,
-                         plug.force, plug.torque)
-        unc_current = np.zeros(3)
-        dt = plant.dt
+            fused = fast_step.mj_step_function() is not None
+        started = time.perf_counter()
+        row = 0
         try:
-            for n in range(steps + 1):
-                t = n * dt
-                if not fast:
-                    m = self._measure(cfg.sensor_noise > 0)
-                else:
-                    k = ctl.steps
-                    if every and k % every == 0:
-                        ctl._schedule(m.theta)
-                    if k == 0:
-                        ctl.prev_rate[:] = m.theta_dot
-                    if unc_on and t >= next_draw:
-                        r = self.rng.uniform(0, 1, 6)
-                        next_draw = t + unc.hold_s
-                        offset[:] = unc.force(t, r) / self._c_nominal
-                        data.qfrc_applied[arm.joint_dof] = unc.psi(t, r)
-                    logging = n % LOG_EVERY == 0
-                    pre(t, k == 0, *pre_args)
-                    if k == 0:
-                        pre = fast_step.entry(fast_step.pre)
-                        post = fast_step.entry(fast_step.post)
-                    ctl.steps = k + 1
-                    if logging:
-                        current[0] = plug.current[0]
-                        row = self._log_row(log, row, t, m, current, data, progress, lp[0])
-                    if n == steps:
-                        break
-                    if not constant_payload:
-                        payload.update(t)
-                    mj_step(model, data)
-                    # the joint rates and hydraulic state are checked every step; MuJoCo's
-                    # warnings and the pressure range every 50 steps (5 ms)
-                    if not post(*post_args) or n % 50 == 49:
-                        plant.steps = n + 1
-                        plant._check(t, full=True)
-                    continue
-                cmd = ctl(t, m)
-                current[0] = cmd
-                if unc is not None and unc.scale:
-                    if t >= next_draw:
-                        r = self.rng.uniform(0, 1, 6)
-                        next_draw = t + unc.hold_s
-                        # dtau/dsigma1 += F  ->  tau_dot += beta F = C (F / C~): a current offset
-                        offset = unc.force(t, r) / self._c_nominal
-                        disturbance_torque = unc.psi(t, r)
-                        unc_current = offset
-                    current[0] = cmd + unc_current
-                    data.qfrc_applied[arm.joint_dof] = disturbance_torque
-                if n % LOG_EVERY == 0:
-                    row = self._log_row(log, row, t, m, current, data, progress)
-                if n == steps:
-                    break
-                plant.step(current)
+            if fused:
+                row = self._run_fused(log, steps, progress)
+            else:
+                row = self._run_general(log, steps, progress)
         except DivergenceError as exc:
+            row = getattr(exc, "row", row)
             err = DivergenceError(f"{exc} (controller {getattr(ctl, 'name', '?')})")
             err.log = {k: v[:row] for k, v in log.items()}  # what ran, for comparisons
             err.log["theta_ref"] = cfg.reference.at(err.log["t"])[0]
@@ -285,3 +225,117 @@ class ClosedLoop:
         log["wall_time_s"] = wall
         log["steps"] = steps
         return log
+
+    def _run_general(self, log, steps, progress) -> int:
+        """Any controller, fidelity, plant: Python around the compiled pieces."""
+        cfg, plant, ctl = self.cfg, self.plant, self.controller
+        unc = cfg.uncertainty
+        r = self.rng.uniform(0, 1, 6)
+        next_draw = 0.0
+        disturbance_torque = np.zeros(3)
+        unc_current = np.zeros(3)
+        current = np.zeros((1, 3))
+        data = plant.datas[0]
+        joint_dof = plant.arm.joint_dof
+        row = 0
+        try:
+            for n in range(steps + 1):
+                t = n * plant.dt
+                m = self._measure(cfg.sensor_noise > 0)
+                cmd = ctl(t, m)
+                current[0] = cmd
+                if unc is not None and unc.scale:
+                    if t >= next_draw:
+                        r = self.rng.uniform(0, 1, 6)
+                        next_draw = t + unc.hold_s
+                        # dtau/dsigma1 += F  ->  tau_dot += beta F = C (F / C~): a current offset
+                        disturbance_torque, force = unc._terms(t, r)
+                        unc_current = force / self._c_nominal
+                    current[0] = cmd + unc_current
+                    data.qfrc_applied[joint_dof] = disturbance_torque
+                for driver in plant.payloads:  # the mass in force over [t, t + dt], logged
+                    driver.update(t)
+                if n % LOG_EVERY == 0:
+                    row = self._log_row(log, row, t, m, current, data, progress)
+                if n == steps:
+                    break
+                plant.step(current)
+        except DivergenceError as exc:
+            exc.row = row
+            raise
+        return row
+
+    def _run_fused(self, log, steps, progress) -> int:
+        """The composite controller on the MuJoCo plant in paper fidelity: the whole loop in
+        compiled code (fast_step.run_steps, MuJoCo's mj_step called from it), handing back to
+        Python every 50 steps (5 ms) for MuJoCo's warnings and the pressure range, for the LQR
+        rescheduling and wherever the payload changes. The same arithmetic as the general
+        path: the logs are identical."""
+        from hdfrms_mj.runs import fast_step
+
+        cfg, plant, ctl = self.cfg, self.plant, self.controller
+        plug, model, data = plant.plugin, plant.models[0], plant.datas[0]
+        payload = plant.payloads[0]
+        m = self._measure(False)  # views into the plugin's and MuJoCo's arrays
+        offset = np.zeros(3)
+        lp = np.zeros((1, 3))  # load pressure before each step's current (pre writes it)
+        pre_args = (plug.theta, plug.theta_dot, m.actuator_force, m.hinge_angles,
+                    m.hinge_rates, ctl._C, ctl._S, ctl._L, ctl.parts, ctl.current, ctl.modal,
+                    ctl.diagnostics, offset, plug.force, plug.current, plug.actuators.coef,
+                    plug.h, plug.predicted_force, plug.damping, plug.arm, plug._ctrl,
+                    plug._dof_damping, lp)
+        post_args = (plug.predicted_force, plug.damping, plug.arm, plug.theta_dot,
+                     plug.force, plug.torque)
+        # the uncertainty's draws, from the same generator in the same order as the general
+        # path: one at the start, then one wherever t reaches the next draw time
+        unc = cfg.uncertainty
+        self.rng.uniform(0, 1, 6)
+        draw_row = np.full(steps + 1, -1, np.int64)
+        if unc is not None and unc.scale:
+            next_draw, k = 0.0, 0
+            for n in range(steps + 1):
+                t = n * plant.dt
+                if t >= next_draw:
+                    draw_row[n] = k
+                    k += 1
+                    next_draw = t + unc.hold_s
+            draws = self.rng.uniform(0, 1, (k, 6))
+        else:
+            draws = np.zeros((1, 6))
+        scale = float(unc.scale) if unc is not None else 0.0
+        logs = (log["t"], log["theta"], log["q"], log["load_pressure"], log["current"],
+                log["current_parts"], log["critic_weights"], log["payload"], log["qpos"])
+        every = ctl.config.schedule_every if ctl.config.vibration else 0
+        chunk = 50  # steps between MuJoCo's warning checks (5 ms), a divisor of `every`
+        step_fn = fast_step.mj_step_function()
+        ctl.prev_rate[:] = m.theta_dot
+        n, row = 0, 0
+        next_progress = 1.0
+        while True:
+            t = n * plant.dt
+            if every and n % every == 0:
+                ctl._schedule(m.theta)
+            payload.update(t)
+            end = min(n + chunk - n % chunk, steps + 1)
+            for k in range(n + 1, end):  # hand back where the payload changes
+                if payload.changes_at(k * plant.dt):
+                    end = k
+                    break
+            n, row, status = fast_step.run_steps(
+                n, end, steps, plant.dt, step_fn, model._address, data._address, pre_args,
+                post_args, scale, draw_row, draws, self._c_nominal, offset, data.qfrc_applied,
+                plant.arm.joint_dof, LOG_EVERY, logs, row, payload.mass_kg, plug.theta,
+                ctl.modal, lp, plug.current, ctl.parts, ctl.w, data.qpos)
+            ctl.steps = n
+            plant.steps = min(n, steps)
+            if status == 2 or (status == 0 and n % chunk == 0):
+                try:
+                    plant._check((n - 1) * plant.dt, full=True)
+                except DivergenceError as exc:
+                    exc.row = row
+                    raise
+            if progress is not None and n * plant.dt >= next_progress:
+                progress(n * plant.dt)
+                next_progress += 1.0
+            if status == 1:
+                return row
