@@ -320,3 +320,74 @@ def test_the_browser_shows_the_run_seeks_from_the_plot_and_shows_the_panel(short
         code = _stop(proc)
     assert code == 0
     assert time.monotonic() - started < 120
+
+
+# -- the Studio sim plugin, driven as Studio drives it -------------------------------------
+
+class _Handle:
+    """What PlaybackSim uses of Studio's ViewerHandle."""
+
+    def __init__(self, model):
+        import mujoco
+
+        self.model, self.data = model, mujoco.MjData(model)
+        self.sent = []
+
+    def send_to_viewer(self, message):
+        self.sent.append(message)
+
+    def set_model(self, model):
+        self.model = model
+
+
+def test_studio_controls_drive_the_playback(short_log):
+    from mujoco.studio import messages, sim
+    from mujoco.studio.sim_history import SimHistorySnapshot
+
+    from hdfrms_mj.viewer.playback import PlaybackSim, SeekEvent
+
+    log = load_run_log(short_log)
+    now = [0.0]
+    plugin = PlaybackSim(log, playing=True, clock=lambda: now[0])
+    plugin._handle = handle = _Handle(log["model"])
+    step = messages.StepEvent(model=handle.model, data=handle.data)
+    n = len(log["t"])
+
+    def shown():
+        return int(np.argmin(np.abs(log["t"] - handle.data.time)))
+
+    plugin.on_step(step)  # anchors real time at frame 0
+    now[0] = 0.5
+    plugin.on_step(step)  # half a second later: the frame at 0.5 s, state and time
+    assert handle.data.time == pytest.approx(0.5, abs=1e-9)
+    np.testing.assert_array_equal(handle.data.qpos, log["qpos"][shown()])
+    timeline = [m for m in handle.sent if isinstance(m, SimHistorySnapshot)][-1]
+    assert timeline.size == n and timeline.index == shown() - (n - 1)
+    assert timeline.tail_time == log["t"][0] and timeline.head_time == log["t"][-1]
+
+    # pause (Studio's Run/Pause button), then the timeline scrubber, then arrow keys
+    plugin.on_step_control(messages.StepControlSnapshot(pause_state=sim.PauseState.NORMAL_PAUSED))
+    now[0] = 2.0
+    plugin.on_step(step)
+    assert handle.data.time == pytest.approx(0.5, abs=1e-9)  # paused: nothing moves
+    plugin.on_scrub(SimHistorySnapshot(index=-(n - 1) + 100))  # frame 100
+    plugin.on_step(step)
+    assert shown() == 100
+    plugin.on_single_step(messages.SingleStepEvent())  # Right arrow at the head: one frame
+    plugin.on_step(step)
+    assert shown() == 101
+    # a click in the plot panel
+    plugin.on_seek(SeekEvent(time=1.2347))
+    plugin.on_step(step)
+    assert handle.data.time == pytest.approx(1.235, abs=1e-9)
+    # double speed from here, then run to the end: playback stops and says so
+    plugin.on_step_control(messages.StepControlSnapshot(pause_state=sim.PauseState.UNPAUSED,
+                                                        speed=200.0))
+    now[0] = 2.5
+    plugin.on_step(step)
+    assert handle.data.time == pytest.approx(1.235 + 1.0, abs=1e-6)
+    now[0] = 100.0
+    plugin.on_step(step)
+    assert shown() == n - 1 and not plugin.clock.playing
+    paused = [m for m in handle.sent if isinstance(m, messages.StepControlSnapshot)][-1]
+    assert paused.pause_state == sim.PauseState.NORMAL_PAUSED
