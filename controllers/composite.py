@@ -401,14 +401,17 @@ class CompositeController:
         lam, vec = np.linalg.eig(stiff)
         order = np.argsort(lam.real)
         lam, vec = lam.real[order], vec.real[:, order]
-        vec /= np.abs(vec).max(axis=0)
+        # unit largest entry, positive: the same coordinates from one pose to the next, so
+        # the last pose's Riccati solution starts the next design (lqr's P0)
+        vec /= vec[np.abs(vec).argmax(axis=0), np.arange(vec.shape[1])]
         vinv = np.linalg.inv(vec)
         A = np.zeros((4, 4))
         A[:2, 2:] = np.eye(2)
         A[2:, :2] = -np.diag(lam)
         B = np.zeros((4, 3))
         B[2:, :] = vinv @ fs.B_k[2:, :] * self.i_vib / (w * w * Q_REF_M)
-        design = lqr(A, B, self.q_sfs, self.r_sfs)
+        design = lqr(A, B, self.q_sfs, self.r_sfs, P0=getattr(self, "_last_p", None))
+        self._last_p = design.P
         to_modal = np.zeros((4, 4))
         to_modal[:2, :2] = vinv
         # the kernel normalises rates by omega_ref, the design by this pose's omega
@@ -456,6 +459,7 @@ class CompositeController:
                      "prev_target", "target_rate", "start_gap", "q_static"):
             setattr(self, name, views[name])  # the controller's state is the buffer
         self.steps = 0
+        self._last_p = None  # each run designs its first gains from scratch
         self._qd = np.diag(self.critic.Q).copy()
         self._rd = np.diag(self.critic.R).copy()
         self._xi = np.asarray(cfg.xi, float)

@@ -27,16 +27,50 @@ class LQRDesign:
     robustness_bound: float  # Theorem 2
 
 
-def lqr(A, B, Q, R) -> LQRDesign:
-    """Gain, Riccati solution, closed-loop poles and the Theorem 2 bound."""
+def _lyapunov(a, w) -> np.ndarray:
+    """P with a^T P + P a = -w, by the Kronecker form (small n: 16 unknowns for the SFS)."""
+    n = a.shape[0]
+    eye = np.eye(n)
+    op = np.kron(eye, a.T) + np.kron(a.T, eye)
+    return np.linalg.solve(op, -w.reshape(-1)).reshape(n, n)
+
+
+def _newton_from(A, B, Q, R, Rinv_Bt, P0, tol=1e-11, iterations=8):
+    """Newton-Kleinman iterations from a guess P0 whose gain stabilises A (the previous
+    pose's solution when the gains are rescheduled): P, or None where P0 does not stabilise
+    or the iterations do not reach ``tol`` (relative Riccati residual)."""
+    P = np.asarray(P0, float)
+    if not np.all(np.linalg.eigvals(A - B @ (Rinv_Bt @ P)).real < 0):
+        return None
+    q_norm = np.linalg.norm(Q)
+    for _ in range(iterations):
+        K = Rinv_Bt @ P
+        P = _lyapunov(A - B @ K, Q + K.T @ R @ K)
+        P = 0.5 * (P + P.T)
+        if not np.all(np.isfinite(P)):
+            return None
+        residual = A.T @ P + P @ A - P @ B @ Rinv_Bt @ P + Q
+        if np.linalg.norm(residual) < tol * q_norm:
+            return P
+    return None
+
+
+def lqr(A, B, Q, R, P0=None) -> LQRDesign:
+    """Gain, Riccati solution, closed-loop poles and the Theorem 2 bound. ``P0``: a
+    stabilising guess (e.g. the last solution of a gain schedule) to start Newton-Kleinman
+    from, instead of the Schur method (same solution, a tenth of the cost); ignored where it
+    does not stabilise or converge."""
     A, B, Q, R = (np.atleast_2d(np.asarray(m, float)) for m in (A, B, Q, R))
     n, m = B.shape
     if A.shape != (n, n) or Q.shape != (n, n) or R.shape != (m, m):
         raise HdfrmsError(f"lqr: shapes A {A.shape}, B {B.shape}, Q {Q.shape}, R {R.shape} "
                           "do not fit")
+    Rinv_Bt = np.linalg.solve(R, B.T)
+    P = None if P0 is None else _newton_from(A, B, Q, R, Rinv_Bt, P0)
+    if P is not None:
+        return _design(A, B, Q, R, Rinv_Bt, P)
     P = solve_continuous_are(A, B, Q, R)
     P = 0.5 * (P + P.T)
-    Rinv_Bt = np.linalg.solve(R, B.T)
     # Newton-Kleinman refinement: badly scaled plants (modes far apart) leave the Schur
     # solution with a residual well above round-off
     for _ in range(3):
@@ -47,6 +81,10 @@ def lqr(A, B, Q, R) -> LQRDesign:
         if not np.all(np.isfinite(P_new)):
             break
         P = P_new
+    return _design(A, B, Q, R, Rinv_Bt, P)
+
+
+def _design(A, B, Q, R, Rinv_Bt, P) -> LQRDesign:
     K = Rinv_Bt @ P
     residual = A.T @ P + P @ A - P @ B @ Rinv_Bt @ P + Q
     rel = float(np.linalg.norm(residual) / np.linalg.norm(Q))

@@ -45,6 +45,12 @@ def test_lqr_design_solves_riccati_on_a_textbook_case():
     np.testing.assert_allclose(d.P, [[math.sqrt(3), 1], [1, math.sqrt(3)]], rtol=1e-10)
     np.testing.assert_allclose(d.K, [[1, math.sqrt(3)]], rtol=1e-10)
     assert d.riccati_residual < 1e-9 and np.all(d.poles.real < 0) and d.robustness_bound > 0
+    # warm start (the gain schedule's): Newton-Kleinman from a nearby guess, the same P;
+    # a guess whose gain does not stabilise falls back to the Schur method
+    for guess in (1.3 * d.P, -d.P):
+        w = lqr([[0, 1], [0, 0]], [[0], [1]], np.eye(2), [[1.0]], P0=guess)
+        np.testing.assert_allclose(w.P, d.P, rtol=1e-10)
+        assert w.riccati_residual < 1e-9
 
 
 @pytest.mark.parametrize("payload", [0.0, 600.0])
