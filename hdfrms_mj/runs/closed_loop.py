@@ -204,7 +204,10 @@ class ClosedLoop:
         if fused:
             from hdfrms_mj.runs import fast_step
 
-            fused = fast_step.mj_step_function() is not None
+            # MuJoCo's C mj_step and the structs' addresses (mujoco 4.0 bindings); without
+            # them, the general path
+            fused = (fast_step.mj_step_function() is not None
+                     and hasattr(plant.models[0], "_address"))
         started = time.perf_counter()
         row = 0
         try:
