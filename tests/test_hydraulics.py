@@ -11,6 +11,7 @@ from hdfrms_mj.cli import main
 from hdfrms_mj.params import load_preset
 from hdfrms_mj.plant import hydraulics_paper, hydraulics_physical
 from hdfrms_mj.plant.actuators import (
+    C_AREA1,
     C_DIRECT,
     C_V0,
     C_VOL_AREA1,
@@ -22,6 +23,7 @@ from hdfrms_mj.plant.actuators import (
     F_FRICTION_ON,
     F_LEAKAGE_ON,
     F_THETA,
+    MOTOR,
     ActuatorSet,
 )
 from hdfrms_mj.plant.geometry import cylinder_length, moment_arm
@@ -117,6 +119,33 @@ def test_closed_valve_compression_gives_beta_dv_over_v(paper):
     assert pressure[0, CYL2, 1] - 3.5e6 == pytest.approx(dp2_expected, rel=0.01)
 
 
+def test_closed_valve_motor_turned_gives_beta_d_dtheta_over_v(feasible):
+    """The motor's port volumes are constant, but turning its rotor by dtheta sweeps
+    D dtheta from one port into the other: dp = -+ beta D dtheta / V_port (the volume balance
+    once left this out, and the motor then took no flow at any speed)."""
+    act = ActuatorSet.from_preset(feasible)
+    coef, fluid = act.coef, act.fluid.copy()
+    fluid[F_LEAKAGE_ON] = 0.0
+    row = coef[MOTOR]
+    assert row[C_VOL_AREA1] == 0.0 and row[C_DIRECT] == 1.0
+    dtheta = 1e-6  # rad, in 0.1 s with the valve closed
+    pressure = np.full((1, 3, 2), 3.5e6)
+    length = np.zeros((1, 3))
+    theta = np.zeros((1, 3))
+    cur = np.zeros((1, 3))
+    relief, new_length = np.zeros((1, 3, 2)), np.zeros((1, 3))
+    for n in range(1, 1001):
+        theta[0, MOTOR] = dtheta * n / 1000
+        hydraulics_physical.commit(pressure, length, theta, cur, coef, fluid, H, relief,
+                                   new_length)
+        length[:] = new_length
+    v1, v2 = hydraulics_physical.volumes(0.0, row)
+    dp1_expected = -fluid[F_BETA] * row[C_AREA1] * dtheta / v1
+    assert abs(dp1_expected) > 1e5  # a stiff oil column: 1 urad is 0.14 MPa
+    assert pressure[0, MOTOR, 0] - 3.5e6 == pytest.approx(dp1_expected, rel=0.01)
+    assert pressure[0, MOTOR, 1] - 3.5e6 == pytest.approx(-dp1_expected * v1 / v2, rel=0.01)
+
+
 def test_closed_valve_cylinder_rings_at_oil_column_frequency(paper):
     """omega_h = sqrt(beta (A1^2/V1 + A2^2/V2) / m) for a mass on a closed cylinder."""
     act = ActuatorSet.from_preset(paper)
@@ -181,16 +210,18 @@ def test_physical_volume_balance_closes(feasible):
         w = act.fluid[F_THETA]  # flows weighted (1 - w) at the start, w at the end of the step
         for j in range(3):
             row = act.coef[j]
-            v1o, v2o = hydraulics_physical.volumes(y_old[0, j], row)
             v1n, v2n = hydraulics_physical.volumes(plug.length[0, j], row)
+            # swept volumes: the cylinders' chambers, the motor's D dtheta (its ports'
+            # volumes are constant)
+            dv1, dv2 = hydraulics_physical.volume_change(y_old[0, j], plug.length[0, j], row)
             q1, q2, ql = (1 - w) * start_flows[0, j] + w * flows[0, j]
             r1, r2 = plug.relief_flow[0, j]
-            bal1 = (v1n - v1o) + v1n * (plug.pressure[0, j, 0] - p_old[0, j, 0]) / beta \
+            bal1 = dv1 + v1n * (plug.pressure[0, j, 0] - p_old[0, j, 0]) / beta \
                 - H * (q1 - ql - r1)
-            bal2 = (v2n - v2o) + v2n * (plug.pressure[0, j, 1] - p_old[0, j, 1]) / beta \
+            bal2 = dv2 + v2n * (plug.pressure[0, j, 1] - p_old[0, j, 1]) / beta \
                 - H * (q2 + ql - r2)
             worst = max(worst, abs(bal1), abs(bal2))
-            scale = max(scale, H * abs(q1), H * abs(q2), abs(v1n - v1o))
+            scale = max(scale, H * abs(q1), H * abs(q2), abs(dv1))
     assert scale > 0 and np.ptp(plant.theta()) > 0
     assert worst < 1e-6 * scale
 

@@ -136,6 +136,19 @@ def volumes(y: float, coef_row):
 
 
 @njit(cache=True)
+def volume_change(y_old: float, y_new: float, row):
+    """(dV1, dV2) swept over a step. A cylinder's chambers change with its length; a motor's
+    port volumes are constant (the oil's compliance), but its rotor still sweeps D dtheta
+    from one port into the other."""
+    if row[C_VOL_AREA1] == 0.0 and row[C_VOL_AREA2] == 0.0:
+        dy = y_new - y_old
+        return row[C_AREA1] * dy, -row[C_AREA2] * dy
+    v1o, v2o = volumes(y_old, row)
+    v1n, v2n = volumes(y_new, row)
+    return v1n - v1o, v2n - v2o
+
+
+@njit(cache=True)
 def predict(pressure, theta, theta_dot, current, coef, fluid, h,
             out_force, out_damping, out_arm, out_length):
     """F*, d (F+ = F* - d ydot+), J and y for the coming step. pressure: (B, 3, 2)."""
@@ -165,16 +178,20 @@ def predict(pressure, theta, theta_dot, current, coef, fluid, h,
             u2 = (m11 * r02 - m12 * r01) / det
             w1 = (m22 * s1 - m12 * s2) / det
             w2 = (m11 * s2 - m12 * s1) / det
-            # a chamber predicted beyond a valve setting is held there
+            # a chamber predicted beyond a valve setting is held there: predicted at the rod
+            # speed of the start of the step (the end-of-step speed is not known yet, and a
+            # chamber held by its relief or make-up valve while the rod moves, a motor
+            # starved of flow, must not keep the unbounded chamber's stiffness)
+            v = arm * theta_dot[b, j]
             lo = fluid[F_CAVITATION] if fluid[F_CAVITATION_ON] > 0.5 else -1e300
             hi = fluid[F_RELIEF] if fluid[F_RELIEF_ON] > 0.5 else 1e300
-            if p1 + u1 > hi or p1 + u1 < lo:
-                u1 = min(max(p1 + u1, lo), hi) - p1
+            e1, e2 = p1 + u1 + w1 * v, p2 + u2 + w2 * v
+            if e1 > hi or e1 < lo:
+                u1 = min(max(e1, lo), hi) - p1
                 w1 = 0.0
-            if p2 + u2 > hi or p2 + u2 < lo:
-                u2 = min(max(p2 + u2, lo), hi) - p2
+            if e2 > hi or e2 < lo:
+                u2 = min(max(e2, lo), hi) - p2
                 w2 = 0.0
-            v = arm * theta_dot[b, j]
             ff, dff = friction(v, row, fluid)
             dpos = max(dff, 0.0)
             # the force over the step is (1 - wf) F(start) + wf F(end)
@@ -267,6 +284,8 @@ def commit(pressure, length_old, theta_new, current, coef, fluid, h,
                                       row[C_OFFSET], row[C_DIRECT])
             v1o, v2o = volumes(length_old[b, j], row)
             v1n, v2n = volumes(y_new, row)
+            dv1, dv2 = volume_change(length_old[b, j], y_new, row)
+            v1o, v2o = v1n - dv1, v2n - dv2  # the balance only uses V+ - V
             p_old0, p_old1 = pressure[b, j, 0], pressure[b, j, 1]
             p[0], p[1] = p_old0, p_old1
             fixed[0] = False
