@@ -19,7 +19,8 @@ Pressures stay within [p_cavitation, p_relief]: ideal relief and anti-cavitation
 whose flows Q_relief, Q_makeup are whatever keeps the pressure at its bound (recorded, so
 the volume balance closes). Friction: F_f = b v + (F_c + F_s exp(-(v/v_s)^2)) tanh(v/v_eps).
 End-of-stroke stops are MuJoCo tendon limits (see the model). The motor is the same with
-A1 = A2 = D, y = theta1, constant port volumes.
+A1 = A2 = D, y = theta1, constant port volumes V1, V2 (the oil's compliance), and dV1 = -dV2 =
+D dtheta1, the volume the rotor sweeps from one port into the other (volume_change).
 
 Time stepping. The pressure equations are stiff (oil columns up to 1e4 rad/s, orifice
 conductance near dp = 0). Each step is implicit Euler in the pressures and the joint rate:
