@@ -156,6 +156,18 @@ def test_a_bad_log_ends_with_one_line_and_no_server(tmp_path, short_log, kind):
     assert _listening_ports() <= before
 
 
+@pytest.mark.parametrize("args,expected", [
+    (["--host", "nosuchhost.invalid"], "cannot listen there"),
+    (["--port", "70000"], "is not a port number"),
+    (["--port", "eighty"], "is not an integer"),
+])
+def test_bad_host_or_port_ends_with_one_line(short_log, args, expected):
+    proc = _view(str(short_log), "--no-browser", *args)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and len(err.strip().splitlines()) == 1, err
+    assert expected in err and "hdfrms view:" not in out
+
+
 # -- the server -----------------------------------------------------------------------------
 
 def _start(log, *args, env=None):
@@ -194,6 +206,11 @@ def test_the_server_listens_on_loopback_only_and_ctrl_c_stops_it(short_log):
         assert listening == {"127.0.0.1"}, listening
         with urllib.request.urlopen(url, timeout=20) as page:
             assert page.status == 200 and b"<html" in page.read(4096).lower()
+        # a second viewer on the same port: one line, no second server
+        taken = _view(str(short_log), "--no-browser", "--port", str(port))
+        _, err = taken.communicate(timeout=60)
+        assert taken.returncode == 2 and len(err.strip().splitlines()) == 1
+        assert "already in use" in err
         others = [a for a in _own_addresses() if not a.startswith("127.")]
         for address in others:  # a non-loopback address of this machine is refused
             with pytest.raises(OSError):

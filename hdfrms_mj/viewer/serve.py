@@ -13,7 +13,9 @@ from __future__ import annotations
 import contextlib
 import ipaddress
 import os
+import socket
 import threading
+import time
 import webbrowser
 
 from mujoco.studio import app as studio_app
@@ -52,6 +54,18 @@ class _Ready(plugin.ViewerPlugin):
         self.event.set()
 
 
+def _check_host(host: str) -> None:
+    """A host this machine cannot listen on ends here, in one line (Studio would try twenty
+    ports on it and report them all taken)."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    try:
+        with socket.socket(family, socket.SOCK_STREAM) as probe:
+            probe.bind((host, 0))
+    except OSError as exc:
+        raise HdfrmsError(f"--host {host}: cannot listen there "
+                          f"({exc.strerror or exc})") from None
+
+
 @contextlib.contextmanager
 def _bound_to(host: str, bound: list):
     """While inside, Studio's web viewer binds ``host`` and records its socket in ``bound``."""
@@ -78,6 +92,16 @@ def _announce(bound: list, host: str, path: str, open_browser: bool, ready: thre
     if not ready.wait(60) or not bound:
         return
     port = bound[0].getsockname()[1]
+    # Studio's server thread starts listening on the bound socket a moment later: announce
+    # the URL once it answers
+    probe = {"0.0.0.0": LOOPBACK, "::": "::1"}.get(host, host)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        try:
+            socket.create_connection((probe, port), timeout=1).close()
+            break
+        except OSError:
+            time.sleep(0.05)
     url = url_for(host, port)
     where = ("loopback only" if is_loopback(host) else
              f"listening on {host}: anyone who can reach this port can watch and control "
@@ -93,6 +117,7 @@ def serve(log: dict, path: str, host: str = LOOPBACK, port: int = 0,
     quits. ``port`` 0 takes the first free port from 8080."""
     if not 0 <= port <= 65535:
         raise HdfrmsError(f"--port {port} is not a port number (0-65535; 0 picks a free one)")
+    _check_host(host)
     bound: list = []
     ready = threading.Event()
 
