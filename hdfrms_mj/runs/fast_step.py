@@ -1,10 +1,13 @@
 """Fused compiled steps for the common case: composite controller, paper fidelity, one run.
 
-Each 0.1 ms step is then two compiled calls around mj_step: the controller, the uncertainty's
+Each 0.1 ms step is two compiled pieces around mj_step: the controller, the uncertainty's
 current offset and the plugin's predict and write (``pre``), and the plugin's commit with the
-applied torque and a finiteness check (``post``). Same arithmetic as the general path
-(controllers.composite.composite_step, hydraulics_paper.predict/commit), so logs are
-identical; it only saves the Python between them.
+applied torque and a finiteness check (``post``). ``run_steps`` loops over them, the log rows
+and MuJoCo's own C ``mj_step`` (through ctypes, with the structs' addresses) without leaving
+compiled code; ClosedLoop._run_fused hands control back to Python every 50 steps. Same
+arithmetic as the general path (controllers.composite.composite_step,
+hydraulics_paper.predict/commit), so logs are identical; it only saves the Python between
+them.
 """
 
 from __future__ import annotations
@@ -42,11 +45,6 @@ def post(predicted, damping, arm, theta_dot, force, torque) -> bool:
         if not (math.isfinite(force[0, j]) and math.isfinite(theta_dot[0, j])):
             return False
     return True
-
-
-def entry(fn):
-    """The compiled entry point once there is exactly one signature (skips dispatch)."""
-    return fn.overloads[fn.signatures[0]].entry_point if len(fn.signatures) == 1 else fn
 
 
 def mj_step_function():
