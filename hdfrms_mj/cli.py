@@ -289,24 +289,23 @@ def cmd_run(args) -> int:
 
     scenario = _scenario_from_args(args)
     exaggeration = _float(args.exaggeration, "--exaggeration")
-    out = ensure_writable_dir(args.out)
-    options = {"switching": "sgn"} if getattr(args, "sgn", False) else {}
     plant = getattr(args, "plant", None) or "mujoco"
+    compare_amm = getattr(args, "compare_amm", False)
     if plant not in ("mujoco", "amm"):
         raise HdfrmsError(f"--plant '{plant}' must be mujoco or amm")
-    if plant == "amm" and scenario.fidelity != "paper":
+    if (plant == "amm" or compare_amm) and scenario.fidelity != "paper":
         raise HdfrmsError("the AMM plant has paper-fidelity hydraulics only (--fidelity paper)")
-    if getattr(args, "compare_amm", False) and plant == "amm":
+    if compare_amm and plant == "amm":
         raise HdfrmsError("--compare-amm compares the MuJoCo plant with the AMM: drop --plant amm")
+    out = ensure_writable_dir(args.out)
+    options = {"switching": "sgn"} if getattr(args, "sgn", False) else {}
     bar, update = _progress(scenario.duration_s, scenario.name)
     try:
         log, metrics = run_scenario(scenario, progress=update, plant=plant, **options)
     finally:
         bar.close()
     extra = []
-    if getattr(args, "compare_amm", False):
-        if scenario.fidelity != "paper":
-            raise HdfrmsError("--compare-amm needs --fidelity paper (the AMM plant's)")
+    if compare_amm:
         bar, update = _progress(scenario.duration_s, "AMM plant")
         try:
             amm_log, amm_metrics = run_scenario(scenario, progress=update, plant="amm",

@@ -137,6 +137,12 @@ class AssumedModeModel:
             raise ValueError("forcing must be 'paper' or 'slope'")
         self.forcing = forcing
 
+    def set_payload_mass(self, mass_kg: float) -> None:
+        """Change the payload's point mass; the mode shapes stay those of construction (a
+        designer's model of the initial payload)."""
+        self.payload_kg = float(mass_kg)
+        self._m3pts[-1] = self.payload_kg
+
     # ---- kinematics ----------------------------------------------------------------------
     def _points(self, x, xd=None):
         """In-plane positions, Jacobians (2, n, 5) and, with xd, quadratic accelerations."""

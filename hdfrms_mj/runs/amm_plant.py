@@ -56,8 +56,7 @@ class _Payload:
         mass = self.schedule.mass_at(t)
         if mass != self.mass_kg:
             self.mass_kg = mass
-            self.amm.payload_kg = mass
-            self.amm._m3pts[-1] = mass
+            self.amm.set_payload_mass(mass)
         return mass
 
 

@@ -312,6 +312,7 @@ class ClosedLoop:
         chunk = 50  # steps between MuJoCo's warning checks (5 ms), a divisor of `every`
         step_fn = fast_step.mj_step_function()
         ctl.prev_rate[:] = m.theta_dot
+        changing = cfg.payload.kind != "constant"  # a constant payload never hands back
         n, row = 0, 0
         next_progress = 1.0
         while True:
@@ -320,7 +321,7 @@ class ClosedLoop:
                 ctl._schedule(m.theta)
             payload.update(t)
             end = min(n + chunk - n % chunk, steps + 1)
-            for k in range(n + 1, end):  # hand back where the payload changes
+            for k in range(n + 1, end if changing else n + 1):  # hand back where it changes
                 if payload.changes_at(k * plant.dt):
                     end = k
                     break
