@@ -1,4 +1,6 @@
 import os
+import subprocess
+import sys
 
 import pytest
 
@@ -10,3 +12,15 @@ def paper():
     from hdfrms_mj.params import load_preset
 
     return load_preset("paper")
+
+
+@pytest.fixture(scope="session")
+def run_log(tmp_path_factory):
+    """The log.npz of a 0.2 s `hdfrms run nominal-0kg`, shared read-only by the log and viewer
+    tests (they copy it before changing anything)."""
+    out = tmp_path_factory.mktemp("run") / "out"
+    done = subprocess.run([sys.executable, "-m", "hdfrms_mj.cli", "run", "nominal-0kg",
+                           "--duration", "0.2", "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return out / "log.npz"

@@ -168,6 +168,7 @@ def test_demo_writes_a_video_plots_and_metrics_in_under_three_minutes(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("ray")  # table4 runs through the sweep engine: one Ray at a time
 def test_table4_reports_both_windows_beside_the_paper(tmp_path, capsys):
     out = tmp_path / "t4.json"
     assert main(["table4", "--json", str(out)]) == 0
@@ -191,7 +192,13 @@ def test_bench_measures_closed_loop_against_bare_stepping(tmp_path):
                 "realtime_factor"):
         assert key in data and key in data["batch"]
     assert [r["segments"] for r in data["runs"]] == [5, 10, 20, 40]
-    assert all(r["ratio"] > 1 for r in data["runs"])
+    for r in data["runs"]:
+        assert r["ratio"] == pytest.approx(r["closed_loop_us_per_step"] / r["bare_us_per_step"])
+        assert r["realtime_factor"] == pytest.approx(100.0 / r["closed_loop_us_per_step"])
+    # the closed loop does a bare step's work and more; at N = 5 the controller and plugin
+    # cost about as much as the step itself (x2.2), a margin that survives the noise of a
+    # loaded machine over 1000 steps (at N = 40 the ratio is about 1.2, which does not)
+    assert data["runs"][0]["ratio"] > 1
 
 
 @pytest.mark.slow

@@ -43,6 +43,10 @@ def sweep_main(argv: list[str]) -> int:
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
        "RAY_USAGE_STATS_ENABLED": "0"}
+# under pytest-xdist (`-n 2 --dist loadgroup`) every test here runs in one worker, one after
+# another: never two Ray clusters at once on two cores, and the cluster test's two nodes get
+# the machine's second core
+pytestmark = pytest.mark.xdist_group("ray")
 needs_ray = pytest.mark.skipif(importlib.util.find_spec("ray") is None,
                                reason="Ray is not installed (pip install -e '.[sweep]')")
 

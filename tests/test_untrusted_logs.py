@@ -22,15 +22,6 @@ from hdfrms_mj.outputs.run_log import load_run_log
 HDFRMS = [sys.executable, "-m", "hdfrms_mj.cli"]
 
 
-@pytest.fixture(scope="module")
-def run_log(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("run") / "out"
-    done = subprocess.run([*HDFRMS, "run", "nominal-0kg", "--duration", "0.2", "--out",
-                           str(out)], capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    return out / "log.npz"
-
-
 # -- the model -----------------------------------------------------
 
 HOSTILE_MODELS = {

@@ -27,15 +27,6 @@ HDFRMS = [sys.executable, "-m", "hdfrms_mj.cli"]
 WS_KEY = "dGhlIHNhbXBsZSBub25jZQ=="
 
 
-@pytest.fixture(scope="module")
-def run_log(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("run") / "out"
-    done = subprocess.run([*HDFRMS, "run", "nominal-0kg", "--duration", "0.2", "--out",
-                           str(out)], capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    return out / "log.npz"
-
-
 def _start(log: Path, *args):
     """(process, url, port, token) of a running ``hdfrms view``, once it printed its URL."""
     env = dict(os.environ, HOME=tempfile.mkdtemp(prefix="hdfrms-view-home-"))
