@@ -24,3 +24,15 @@ def run_log(tmp_path_factory):
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     return out / "log.npz"
+
+
+@pytest.fixture(scope="session")
+def short_log(tmp_path_factory):
+    """The log.npz of a 2.5 s run whose payload drops from 600 to 200 kg at 2 s (the arm moves
+    a lot), shared read-only by the viewer tests."""
+    out = tmp_path_factory.mktemp("run") / "out"
+    done = subprocess.run([sys.executable, "-m", "hdfrms_mj.cli", "run", "payload-drop-2s",
+                           "--duration", "2.5", "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return out / "log.npz"

@@ -27,16 +27,6 @@ HDFRMS = [sys.executable, "-m", "hdfrms_mj.cli"]
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 
 
-@pytest.fixture(scope="module")
-def short_log(tmp_path_factory):
-    """A 2.5 s run whose payload drops from 600 to 200 kg at 2 s (the arm moves a lot)."""
-    out = tmp_path_factory.mktemp("run") / "out"
-    done = subprocess.run([*HDFRMS, "run", "payload-drop-2s", "--duration", "2.5", "--out",
-                           str(out)], capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    return out / "log.npz"
-
-
 # -- the plot panel's data ------------------------------------------------------------------
 
 def test_the_panel_offers_every_series_family_the_log_holds(short_log):

@@ -3,28 +3,12 @@ envelope, and the Studio sim plugin driven as Studio drives it (issue 9)."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
 from hdfrms_mj.outputs.run_log import load_run_log
 from hdfrms_mj.viewer.panel import envelope
 from hdfrms_mj.viewer.playback import PlaybackClock
-
-HDFRMS = [sys.executable, "-m", "hdfrms_mj.cli"]
-
-
-@pytest.fixture(scope="module")
-def short_log(tmp_path_factory):
-    """A 2.5 s run whose payload drops from 600 to 200 kg at 2 s (the arm moves a lot)."""
-    out = tmp_path_factory.mktemp("run") / "out"
-    done = subprocess.run([*HDFRMS, "run", "payload-drop-2s", "--duration", "2.5", "--out",
-                           str(out)], capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    return out / "log.npz"
-
 
 # -- playback logic -------------------------------------------------------------------------
 
