@@ -2,6 +2,7 @@ import os
 import subprocess
 import sys
 
+import golden  # noqa: F401  (first: it pins OpenBLAS's and numpy's code paths, see golden.PINS)
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")

@@ -13,11 +13,39 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import platform
 import sys
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
+# The code paths the fingerprints are taken on, set before numpy and SciPy load (tests/conftest.py
+# imports this module first). Bits depend on the CPU through two libraries: OpenBLAS picks its
+# kernels by micro-architecture (the LQR and slow-manifold designs go through SciPy's LAPACK:
+# at 600 kg in paper fidelity a last-bit change there grows to 2e-4 rad in 0.5 s), and numpy
+# dispatches its ufuncs (sin, exp, ...) to AVX-512 where the CPU has it. Pinned to OpenBLAS's
+# Haswell kernels and numpy's AVX2 level, every x86-64 machine with AVX2 and FMA gives the same
+# bits (the pins only ever lower the level; a user's own setting is kept).
+PINS = {"OPENBLAS_CORETYPE": "Haswell", "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
+
+
+def _has_avx2_and_fma() -> bool:
+    """From the kernel's CPU flags (numpy, which could tell, must not be loaded yet)."""
+    try:
+        flags = Path("/proc/cpuinfo").read_text().split()
+    except OSError:
+        return False
+    return platform.machine() == "x86_64" and "avx2" in flags and "fma" in flags
+
+
+if _has_avx2_and_fma():  # elsewhere the Haswell kernels would not run: no pins
+    if "numpy" in sys.modules and any(k not in os.environ for k in PINS):
+        raise RuntimeError("tests/golden.py must be imported before numpy: it pins numpy's "
+                           "and OpenBLAS's code paths (tests/conftest.py imports it first)")
+    for _name, _value in PINS.items():
+        os.environ.setdefault(_name, _value)
+
+import numpy as np  # noqa: E402  (after the pins)
 
 HASHES = Path(__file__).with_name("golden_hashes.json")
 _SKIP = {"wall_time_s", "plugin_us_per_step"}
@@ -148,6 +176,7 @@ CASES = {
 
 
 ENVIRONMENT_KEY = "_environment"
+INSTRUCTION_SET_KEY = "_instruction_set"
 
 
 def environment() -> dict:
@@ -160,6 +189,18 @@ def environment() -> dict:
             "numba": numba.__version__}
 
 
+def instruction_set() -> str:
+    """The machine class whose bits the pins make equal: x86-64 with AVX2 and FMA (or what this
+    machine is instead); the pins' values besides."""
+    from numpy._core._multiarray_umath import __cpu_features__
+
+    machine = platform.machine()
+    if machine == "x86_64" and __cpu_features__.get("AVX2") and __cpu_features__.get("FMA3"):
+        machine += "+AVX2+FMA3"
+    pins = ", ".join(f"{k}={os.environ.get(k, '')}" for k in sorted(PINS))
+    return f"{machine} ({pins})"
+
+
 def compute(names=None) -> dict:
     return {name: CASES[name]() for name in (names or CASES)}
 
@@ -167,6 +208,7 @@ def compute(names=None) -> dict:
 if __name__ == "__main__":
     result = compute(sys.argv[2:] or None)
     result[ENVIRONMENT_KEY] = environment()
+    result[INSTRUCTION_SET_KEY] = instruction_set()
     text = json.dumps(result, indent=1, sort_keys=True)
     if "--write" in sys.argv[1:2]:
         HASHES.write_text(text + "\n")

@@ -24,8 +24,17 @@ def test_fingerprints_were_recorded_with_the_installed_versions():
         "the pinned versions or regenerate (python tests/golden.py --write) and say why")
 
 
+def _same_machine_class():
+    """Bits are comparable only on the machine class (and pins) they were recorded on."""
+    recorded = RECORDED.get(golden.INSTRUCTION_SET_KEY)
+    if recorded != golden.instruction_set():
+        pytest.skip(f"fingerprints recorded on {recorded}, this machine is "
+                    f"{golden.instruction_set()}: its bits differ (tests/golden.py)")
+
+
 @pytest.mark.parametrize("case", sorted(golden.CASES))
 def test_results_are_bitwise_unchanged(case):
+    _same_machine_class()
     assert case in RECORDED, f"no recorded fingerprint for {case}: run tests/golden.py --write"
     got = golden.CASES[case]()
     changed = sorted(k for k in set(got) | set(RECORDED[case])
