@@ -54,7 +54,7 @@ class ServoDesign(NamedTuple):
 
 
 SERVO_FIELDS = ("design", "actuators", "force_estimate", "previous_target", "target_rate",
-                "current", "physical", "valve", "pressure")
+                "current", "physical", "valve", "pressure", "spool_lead")
 
 
 class ServoStateType(RecordType):
@@ -66,7 +66,8 @@ class ServoState(Record):
     ``force_estimate`` F^ (3,), the target's ``previous_target`` (N) and low-passed
     ``target_rate`` (N/s), and the ``current`` I_f1 (3,) A of the last step; ``physical``:
     the load-pressure-compensated law of :mod:`controllers.servo_physical` with the
-    designer's ``valve`` (a ValveModel) and the measured chamber ``pressure`` (3, 2) Pa."""
+    designer's ``valve`` (a ValveModel), the measured chamber ``pressure`` (3, 2) Pa and the
+    state ``spool_lead`` (3,) A of its spool-lag compensation."""
 
 
 define_record(ServoState, ServoStateType, SERVO_FIELDS)
@@ -110,10 +111,10 @@ def servo_state(design: ServoDesign, actuators: ActuatorModel,
     """A fresh record: F^ = 0, no target yet; with ``valve``, the physical servo's."""
     physical = valve is not None
     if valve is None:  # the record's type is the same either way
-        valve = ValveModel(*(np.zeros(3) for _ in range(12)), laminar_pa=0.0, leakage_on=0.0,
+        valve = ValveModel(*(np.zeros(3) for _ in range(13)), laminar_pa=0.0, leakage_on=0.0,
                            friction_on=0.0, stribeck_v=1.0, smooth_v=1.0)
     return _new_servo(design, actuators, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3),
-                      physical, valve, np.zeros((3, 2)))
+                      physical, valve, np.zeros((3, 2)), np.zeros(3))
 
 
 @njit(cache=True)

@@ -55,6 +55,9 @@ G_FLOOR_PA = 1e4  # the smallest pressure drop the inverse divides by (Pa): a st
 # 270 / 180 / 70 1/s (the paper's 2700-3600 1/s drives the valves into their pressure limits;
 # 280 1/s on joint 3 rings its cylinder and first link segment at 1.5 kHz; docs/controller.md)
 PHYSICAL_XI = (2.7, 1.8, 0.7)
+# the spool lag's compensation: the spool follows the servo through a lag SPOOL_LEAD times
+# faster than its own (at the price of SPOOL_LEAD times its current at high frequency)
+SPOOL_LEAD = 10.0
 
 
 @njit(cache=True)
@@ -107,6 +110,22 @@ def inverse_flow(u, p1, p2, w1, w2, kv, ki, supply, tank, plam):
 
 
 @njit(cache=True)
+def spool_lead(servo, j, current, tau, dt, first):
+    """The current (A) that gives the spool of lag tau (s) the position ``current`` through
+    the faster lag tau / SPOOL_LEAD: I = z + tau dz/dt, z the spool's target low-passed at
+    tau / SPOOL_LEAD (the state ``servo.spool_lead[j]``, exact over the step), a lead-lag
+    (tau s + 1) / (tau / SPOOL_LEAD s + 1). tau = 0 (no lag): ``current`` itself."""
+    if tau <= 0.0:
+        return current
+    fast = tau / SPOOL_LEAD
+    if first:
+        servo.spool_lead[j] = current
+    z = servo.spool_lead[j] - (current - servo.spool_lead[j]) * math.expm1(-dt / fast)
+    servo.spool_lead[j] = z
+    return z + (tau / fast) * (current - z)
+
+
+@njit(cache=True)
 def physical_servo_step(servo, target, force, slow, i_f2, theta, theta_dot, dt, first):
     """I_f1 (A) into ``servo.current`` from the targets F_s, measured forces F (N), the slow
     manifold's record ``slow`` (its pseudo-inverse's rate in N/s, I_s2 in A, rod speed in
@@ -136,5 +155,6 @@ def physical_servo_step(servo, target, force, slow, i_f2, theta, theta_dot, dt, 
         u = rate / beta + slow.rod_speed[j] * (a1 * w1 + a2 * w2) + q_leak * (w1 + w2)
         total = inverse_flow(u, p1, p2, w1, w2, valve.kv[j], valve.ki[j], supply, tank,
                              valve.laminar_pa)
+        total = spool_lead(servo, j, total, valve.spool_tau[j], dt, first)
         servo.current[j] = total - (slow.current[j] + i_f2[j])
         servo.force_estimate[j] += dt * servo.design.adapt_rate[j] * s_f / t1

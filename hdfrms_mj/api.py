@@ -313,8 +313,11 @@ def learning_study(scenario: str | os.PathLike | Scenario = "adp-learning", *,
     return result
 
 
-def table4(*, progress: Progress | None = None, fused: bool = True) -> Table4:
-    """The six Table 4 cases (with uncertainties), ours beside the paper's (``hdfrms table4``).
+def table4(*, progress: Progress | None = None, fused: bool = True,
+           fidelity: str | None = None, preset: str | None = None) -> Table4:
+    """The six Table 4 cases (with uncertainties), ours beside the paper's (``hdfrms table4``),
+    as shipped or in ``fidelity`` on ``preset`` (``fidelity="physical", preset="feasible"``:
+    the plant a hydraulics engineer would believe).
 
     Returns
     -------
@@ -322,7 +325,7 @@ def table4(*, progress: Progress | None = None, fused: bool = True) -> Table4:
         ``.metrics`` per case (whole run and from 3 s), ``.paper`` (the paper's values),
         ``.as_dict()`` (the JSON of ``hdfrms table4 --json``), ``.save(path)``.
     """
-    return table4_runs(progress, fused)
+    return table4_runs(progress, fused, fidelity, preset)
 
 
 def load_log(path: str | os.PathLike) -> dict:

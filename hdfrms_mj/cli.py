@@ -114,7 +114,7 @@ def cmd_table4(args) -> int:
     from hdfrms_mj.outputs.reports import table4_text
 
     with ProgressBars() as bars:
-        table = api.table4(progress=bars)
+        table = api.table4(progress=bars, fidelity=args.fidelity, preset=args.preset)
     print(table4_text(table.as_dict()))
     if args.json:
         table.save(args.json)
@@ -198,26 +198,10 @@ def cmd_feasibility(args) -> int:
     """Actuator demand against capacity along the paper's trajectory (H4)."""
     from hdfrms_mj.outputs.files import write_json
     from hdfrms_mj.params import load_preset
-    from hdfrms_mj.tools.feasibility import feasibility
+    from hdfrms_mj.tools.feasibility import feasibility, report_lines
 
-    preset = load_preset(args.preset)
-    payload = args.payload
-    report = feasibility(preset, payload)
-    print(f"preset {preset.name}, payload {payload:g} kg, paper trajectory 0-10 s "
-          f"(rigid inverse dynamics; capacity max(A1, A2)(Ps - Pt)|J|)")
-    print(f"{'joint':>5} {'max demand':>12} {'max gravity':>12} {'min capacity':>13} "
-          f"{'max capacity':>13} {'infeasible':>11} {'(gravity)':>10}")
-    for j in report.joints:
-        print(f"{j.joint:>5} {j.max_demand_nm / 1e3:>9.1f} kNm {j.max_gravity_nm / 1e3:>9.1f} kNm"
-              f" {j.min_capacity_nm / 1e3:>10.1f} kNm {j.max_capacity_nm / 1e3:>10.1f} kNm"
-              f" {100 * j.infeasible_fraction:>10.1f}%"
-              f" {100 * j.gravity_infeasible_fraction:>9.1f}%")
-    print("flow (physical fidelity: steady motion through the critically centred valve)")
-    for j in report.joints:
-        print(f"{j.joint:>5} peak flow {j.max_flow_m3_s * 6e4:8.1f} L/min, smallest drop left "
-              f"{j.min_drop_pa / 1e6:6.2f} MPa, current needed {j.max_current_a:7.3f} A, "
-              f"flow-starved {100 * j.flow_starved_fraction:5.1f}%")
-    print(f"feasible: {str(report.feasible).lower()}")
+    report = feasibility(load_preset(args.preset), args.payload)
+    print("\n".join(report_lines(report)))
     if args.json:
         write_json(args.json, report.as_dict())
     return 0
@@ -411,6 +395,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("table4", help="the six Table 4 cases, ours beside the paper's")
+    p.add_argument("--fidelity", choices=FIDELITIES,
+                   help="hydraulic fidelity of every case (default: the cases', paper)")
+    _preset(p, None)
     p.add_argument("--json", type=json_file, help="write the numbers to this file")
     p.set_defaults(func=cmd_table4)
 

@@ -86,6 +86,10 @@ class Motor:
     port_volume_m3: float = _q(POSITIVE, "m^3", "volume of each port line (physical fidelity)")
     viscous_friction_nms: float = _q(NONNEGATIVE, "N m s/rad", "viscous friction (physical)")
     coulomb_friction_nm: float = _q(NONNEGATIVE, "N m", "Coulomb friction (physical)")
+    rated_current_a: float = _q(POSITIVE, "A", "valve rating: spool stroke K_ii I_rated "
+                                "(physical, [physical] current_rating)")
+    spool_bandwidth_hz: float = _q(POSITIVE, "Hz", "first-order spool lag's -3 dB bandwidth "
+                                   "(physical, [physical] spool_dynamics)")
 
 
 @dataclass(frozen=True)
@@ -114,6 +118,10 @@ class Cylinder:
     viscous_friction_ns_m: float = _q(NONNEGATIVE, "N s/m", "viscous friction (physical)")
     coulomb_friction_n: float = _q(NONNEGATIVE, "N", "Coulomb friction (physical)")
     stribeck_friction_n: float = _q(NONNEGATIVE, "N", "static minus Coulomb (physical)")
+    rated_current_a: float = _q(POSITIVE, "A", "valve rating: spool stroke K_i I_rated "
+                                "(physical, [physical] current_rating)")
+    spool_bandwidth_hz: float = _q(POSITIVE, "Hz", "first-order spool lag's -3 dB bandwidth "
+                                   "(physical, [physical] spool_dynamics)")
 
 
 @dataclass(frozen=True)
@@ -130,6 +138,8 @@ class Physical:
     relief: bool = _q(BOOL, "-", "relief valves on")
     cavitation: bool = _q(BOOL, "-", "anti-cavitation floor on")
     end_stops: bool = _q(BOOL, "-", "end-of-stroke stops on")
+    current_rating: bool = _q(BOOL, "-", "valves clip currents beyond rated_current_a")
+    spool_dynamics: bool = _q(BOOL, "-", "spools lag the current (spool_bandwidth_hz)")
 
 
 @dataclass(frozen=True)
@@ -294,6 +304,12 @@ def _read(name_or_path: str) -> tuple[str, str]:
             f"({', '.join(shipped_presets())}) nor an existing file"
         )
     return inputs.read_text(path, "preset"), shown
+
+
+def spool_time_constant(table: Motor | Cylinder, on: bool) -> float:
+    """tau = 1 / (2 pi f_b) (s) of the spool lag of a [motor] or [cylinder*] table's valve,
+    0 (no lag) where ``on`` (the preset's ``[physical] spool_dynamics``) is false."""
+    return 1.0 / (2.0 * math.pi * table.spool_bandwidth_hz) if on else 0.0
 
 
 def check_payload(payload_kg: float, what: str = "payload") -> float:

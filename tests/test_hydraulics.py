@@ -180,9 +180,10 @@ def test_physical_volume_balance_closes(feasible):
                                 -0.04 * math.sin(4 * t + 1)]])
         p_old = plug.pressure.copy()
         y_old = plug.length.copy()
-        hydraulics_physical.chamber_flows(p_old, cur, act, start_flows)
         plant.step(cur)
-        hydraulics_physical.chamber_flows(plug.pressure, plug.current, act, flows)
+        # the flows of the spool's position over the step (its rating and lag applied)
+        hydraulics_physical.chamber_flows(p_old, plug.valve, act, start_flows)
+        hydraulics_physical.chamber_flows(plug.pressure, plug.valve, act, flows)
         w = act.fluid.flow_weight  # flows weighted (1 - w) at the start, w at the end
         for j in range(3):
             v1n, v2n = hydraulics_physical.volumes(plug.length[0, j], act, j)

@@ -12,7 +12,7 @@ from hdfrms_mj.plant.actuators import ActuatorSet
 from hdfrms_mj.plant.geometry import moment_arm
 from hdfrms_mj.plant.payload import PayloadSchedule
 from hdfrms_mj.plant.plant import Plant
-from hdfrms_mj.plant.state import FIELDS, userdata_size
+from hdfrms_mj.plant.state import FIELDS, VALVE_FIELDS, userdata_size
 from hdfrms_mj.runs.closed_loop import ClosedLoop, RunConfig, make_controller
 
 
@@ -20,16 +20,22 @@ def _wiggle(hold, n):
     return hold * (1.0 + 0.5 * np.sin(n * 1e-2))
 
 
-def test_userdata_layout_is_what_the_model_declares(paper):
-    plant = Plant(paper, "paper", 5, 0.0)
-    assert plant.model.nuserdata == userdata_size(3)
+@pytest.mark.parametrize("fidelity,preset", [("paper", "paper"), ("physical", "feasible")])
+def test_userdata_layout_is_what_the_model_declares(fidelity, preset):
+    """Every field a view onto the simulation's userdata, none overlapping; paper fidelity's
+    model has no room for the physical valves' state (its layout, and MJCF, as before the
+    valves had one) and gets zero stand-ins of their own."""
+    physical = fidelity == "physical"
+    plant = Plant(load_preset(preset), fidelity, 5, 0.0)
+    assert plant.model.nuserdata == userdata_size(3, physical)
+    assert userdata_size(3, False) + 9 == userdata_size(3, True)  # spool, valve, clipped
     v = plant.views(0)
     assert v.pressure.shape == (1, 3, 2) and v.payload_schedule.shape == (5,)
-    # every field is a view onto the simulation's userdata, none overlapping
-    total = sum(getattr(v, name).size for name, _ in FIELDS)
-    assert total == userdata_size(3)
+    held = [name for name, _ in FIELDS if physical or name not in VALVE_FIELDS]
+    assert sum(getattr(v, name).size for name in held) == userdata_size(3, physical)
     for name, _ in FIELDS:
-        assert np.shares_memory(getattr(v, name), plant.datas[0].userdata), name
+        assert np.shares_memory(getattr(v, name), plant.datas[0].userdata) == (name in held), \
+            name
 
 
 def test_mujocos_c_step_equals_the_bindings(paper):

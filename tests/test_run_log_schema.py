@@ -91,10 +91,11 @@ def test_the_runner_writes_every_schema_key_with_its_shape_and_the_tip_for_real(
     assert short_run.metrics["max_tip_deflection_m"] == np.abs(log["tip_deflection"]).max()
 
 
-def test_physical_fidelity_adds_its_two_series():
+def test_physical_fidelity_adds_its_four_series():
     assert set(schema.series_keys("physical")) - set(schema.series_keys("paper")) == {
-        "chamber_pressure", "pressure_limited"}
+        "chamber_pressure", "pressure_limited", "spool_current", "valve_clipped"}
     log = schema.allocate(4, 13, "physical")
+    assert log["spool_current"].shape == log["valve_clipped"].shape == (4, 3)
     assert log["chamber_pressure"].shape == (4, 3, 2) and log["pressure_limited"].dtype == bool
     assert log["qpos"].shape == (4, 13) and log["current_parts"].shape == (4, 3, 3)
 

@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hdfrms_mj.errors import HdfrmsError
-from hdfrms_mj.params import Preset
+from hdfrms_mj.params import Preset, spool_time_constant
 from hdfrms_mj.plant.geometry import moment_arm
 
 
@@ -107,7 +107,8 @@ class ValveModel(NamedTuple):
     Q = K_v x_v r(dp), K_v = C_d w sqrt(2 / rho), x_v = K_i I, r(dp) = dp / (dp^2 +
     p_lam^2)^(1/4); V1 = V01 + A1 (y - y_min), V2 = V02 + A2 (y_max - y) (the motor: its port
     volumes, constant); internal leakage C_tm (p1 - p2); friction
-    F_f = b v + (F_c + F_s exp(-(v / v_s)^2)) tanh(v / v_eps)."""
+    F_f = b v + (F_c + F_s exp(-(v / v_s)^2)) tanh(v / v_eps); the spool's first-order lag
+    (a datasheet's bandwidth, where ``[physical] spool_dynamics`` is on)."""
 
     kv: np.ndarray  # K_v, flow per m of spool per sqrt(Pa) (m^2/(s sqrt(Pa)))
     ki: np.ndarray  # K_i spool travel per ampere (m/A)
@@ -121,6 +122,7 @@ class ValveModel(NamedTuple):
     viscous: np.ndarray  # b (N s/m; N m s/rad for the motor)
     coulomb: np.ndarray  # F_c (N; N m)
     stribeck: np.ndarray  # F_s, static minus Coulomb (N; 0 for the motor)
+    spool_tau: np.ndarray  # the spool lag's time constant 1 / (2 pi f_b) (s; 0: no lag)
     laminar_pa: float  # p_lam (Pa)
     leakage_on: float  # 1.0 where the plant has internal leakage
     friction_on: float  # 1.0 where the plant has friction
@@ -136,13 +138,15 @@ def valve_model(preset: Preset) -> ValveModel:
     root = math.sqrt(2.0 / fl.density_kg_m3)
     rows = [(mo.discharge_coefficient * mo.valve_width_m * root, mo.valve_gain_m_a,
              mo.leakage_coeff_m3_pa_s, mo.port_volume_m3, mo.port_volume_m3, 0.0, 0.0,
-             -1e9, 1e9, mo.viscous_friction_nms, mo.coulomb_friction_nm, 0.0)]
+             -1e9, 1e9, mo.viscous_friction_nms, mo.coulomb_friction_nm, 0.0,
+             spool_time_constant(mo, ph.spool_dynamics))]
     for cyl in (preset.cylinder2, preset.cylinder3):
         rows.append((cyl.discharge_coefficient * cyl.valve_width_m * root, cyl.valve_gain_m_a,
                      cyl.leakage_coeff_m3_pa_s, cyl.dead_volume_m3, cyl.dead_volume_m3,
                      cyl.area1_m2, cyl.area2_m2, cyl.extended_length_m - cyl.stroke_m,
                      cyl.extended_length_m, cyl.viscous_friction_ns_m, cyl.coulomb_friction_n,
-                     cyl.stribeck_friction_n))
+                     cyl.stribeck_friction_n,
+                     spool_time_constant(cyl, ph.spool_dynamics)))
     cols = np.array(rows, float).T
     return ValveModel(*(np.ascontiguousarray(c) for c in cols),
                       laminar_pa=float(ph.laminar_pressure_pa),

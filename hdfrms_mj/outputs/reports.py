@@ -25,6 +25,10 @@ def metrics_text(metrics: dict, fidelity: str | None = None) -> str:
                      + ", ".join(f"joint {j + 1} {100 * f:.1f} %" for j, f in enumerate(limited)
                                  if f > 0) + " of the run: the actuators cannot give what the "
                      "controller asks (see hdfrms feasibility)")
+    clipped = metrics.get("clipped_fraction")
+    if clipped is not None:
+        lines.append("valve currents clipped to their rating: " + ", ".join(
+            f"joint {j + 1} {100 * f:.2f} %" for j, f in enumerate(clipped)) + " of the steps")
     peak = metrics.get("peak_load_pressure_pa") or []
     if fidelity == "paper" and peak and max(peak) > PAPER_PRESSURE_NOTE_PA:
         lines.append(f"note: peak load pressure {max(peak) / 1e9:.1f} GPa: paper fidelity has "
@@ -39,11 +43,22 @@ TABLE4_NOTE = (
     "initial transient, is the one comparable with the paper's values.")
 
 
+def _physical_lines(ours: dict) -> list[str]:
+    """Physical fidelity's rows of a Table 4 case: peak current, the fractions of the run
+    the valves clipped the current and the pressure limits were hit."""
+    rows = (("peak I", "peak_current_a", "{:.3g} A"), ("clip", "clipped_fraction", "{:.1%}"),
+            ("limit", "pressure_limited_fraction", "{:.1%}"))
+    return [f"  {label:<7}" + "".join(f"{fmt.format(v):>29}" for v in ours[key])
+            for label, key, fmt in rows if ours.get(key) is not None]
+
+
 def table4_text(table: dict) -> str:
     """Table 4 from :meth:`hdfrms_mj.runs.results.Table4.as_dict`: per case, metric and
     joint, ours over the whole run | from 3 s, (the paper's); lines under 100 characters."""
     cases, ours, paper = table["cases"], table["ours"], table["paper"]
-    lines = ["Table 4, with uncertainties: ours, whole run|from 3 s, (the paper's)",
+    plant = ", ".join(f"{k} {table[k]}" for k in ("fidelity", "preset") if k in table)
+    lines = ["Table 4, with uncertainties: ours, whole run|from 3 s, (the paper's)"
+             + (f"; {plant}" if plant else ""),
              "definitions: RMSE = sqrt(mean e^2) rad, ISE = int e^2 dt rad^2 s, IAE = int |e| "
              "dt rad s (H11)"]
     lines.append(f"\n{'':7}" + "".join(f"{f'joint {j + 1}':>29}" for j in range(3)))
@@ -53,5 +68,6 @@ def table4_text(table: dict) -> str:
             cells = [f"{ours[case][key][j]:.2e}|{ours[case][key + '_steady'][j]:.2e} "
                      f"({paper[key][j][k]:.2e})" for j in range(3)]
             lines.append(f"  {key.upper():<5}" + "".join(f"{c:>29}" for c in cells))
+        lines.extend(_physical_lines(ours[case]))
     lines.append("\n" + TABLE4_NOTE)
     return "\n".join(lines)

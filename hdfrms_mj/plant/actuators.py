@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hdfrms_mj.params import Preset
+from hdfrms_mj.params import Preset, spool_time_constant
 
 MOTOR, CYL2, CYL3 = 0, 1, 2
 
@@ -63,6 +63,8 @@ class ActuatorSet(NamedTuple):
     stribeck: np.ndarray  # physical: static minus Coulomb
     dead2: np.ndarray  # physical: dead volume of chamber 2 (m^3)
     force_weight: np.ndarray  # physical: weight of the end-of-step pressure in the force
+    rated_current: np.ndarray  # physical: the valve clips |I| to this (A); inf: no rating
+    spool_tau: np.ndarray  # physical: spool time constant 1 / (2 pi f_b) (s); 0: no lag
     fluid: Fluid
 
     @classmethod
@@ -87,6 +89,7 @@ class ActuatorSet(NamedTuple):
         col["force_weight"][j] = 1.0
         col["viscous"][j] = mo.viscous_friction_nms
         col["coulomb"][j] = mo.coulomb_friction_nm
+        _valve_limits(col, j, mo, ph)
         for j, cyl in ((CYL2, preset.cylinder2), (CYL3, preset.cylinder3)):
             col["area1"][j], col["area2"][j] = cyl.area1_m2, cyl.area2_m2
             col["flow_gain"][j] = paper_flow_gain(cyl.discharge_coefficient, cyl.valve_width_m,
@@ -109,6 +112,7 @@ class ActuatorSet(NamedTuple):
             col["viscous"][j] = cyl.viscous_friction_ns_m
             col["coulomb"][j] = cyl.coulomb_friction_n
             col["stribeck"][j] = cyl.stribeck_friction_n
+            _valve_limits(col, j, cyl, ph)
         fluid = Fluid(
             beta=fl.bulk_modulus_pa, supply=fl.supply_pa, tank=fl.tank_pa,
             relief=ph.relief_pressure_pa, cavitation=ph.cavitation_pressure_pa,
@@ -136,6 +140,12 @@ class ActuatorSet(NamedTuple):
         return np.stack([getattr(self, name) for name in COEF_COLUMNS], axis=1)
 
 
+def _valve_limits(col: dict, j: int, table, physical) -> None:
+    """The valve's rating and spool lag of actuator j, where the preset switches them on."""
+    col["rated_current"][j] = table.rated_current_a if physical.current_rating else math.inf
+    col["spool_tau"][j] = spool_time_constant(table, physical.spool_dynamics)
+
+
 def paper_flow_gain(discharge: float, width: float, supply: float, density: float) -> float:
     """K_q = C_d w sqrt((P_s - P_L) / rho) at P_L = 0 (paper eq. 13; H4: the printed form is
     not real once P_L > P_s, so paper fidelity keeps it constant)."""
@@ -147,7 +157,7 @@ def paper_flow_gain(discharge: float, width: float, supply: float, density: floa
 COEF_COLUMNS = tuple(name for name in ActuatorSet._fields if name != "fluid")
 (C_AREA1, C_AREA2, C_KQKI, C_KCT, C_STIFF, C_MOUNT_A, C_MOUNT_B, C_OFFSET, C_DIRECT, C_KV,
  C_KI, C_LEAK, C_V0, C_VOL_AREA1, C_VOL_AREA2, C_YMIN, C_YMAX, C_VISC, C_COUL, C_STRIB, C_V0B,
- C_FORCE_WEIGHT) = range(len(COEF_COLUMNS))
+ C_FORCE_WEIGHT, C_RATED_CURRENT, C_SPOOL_TAU) = range(len(COEF_COLUMNS))
 NCOEF = len(COEF_COLUMNS)
 (F_BETA, F_SUPPLY, F_TANK, F_RELIEF, F_CAVITATION, F_LAMINAR, F_STRIBECK_V, F_SMOOTH_V,
  F_LEAKAGE_ON, F_FRICTION_ON, F_RELIEF_ON, F_CAVITATION_ON, F_THETA) = range(len(Fluid._fields))

@@ -12,7 +12,7 @@ the record that steps MuJoCo (:mod:`hdfrms_mj.plant.mjstep`). Its fields:
 | physical | bool | physical fidelity (chamber pressures) or paper (load pressure) |
 | alive, current, force, ... | arrays | views onto ``MjData.userdata`` (the fields of
   :mod:`hdfrms_mj.plant.state`: alive, current, force, pressure, length, predicted, damping,
-  arm, torque, relief_flow) |
+  arm, torque, relief_flow, spool, valve, clipped) |
 | theta, theta_dot | (1, n) | views of the actuated joints' qpos and qvel |
 | qvel, ctrl | (nv,), (nu,) | MjData's arrays |
 | dof_damping | (n,) | the MjModel's damping of the actuated joints: scratch, see below |
@@ -26,7 +26,10 @@ immutable values, which compiled code reads without touching reference counts.
 One step (:func:`plant_step`, or :func:`prepare`, ``mujoco.mj_step``, :func:`finish` where
 MuJoCo's C function is not available to compiled code):
 
-1. the valve currents of the step are stored; the fidelity's ``predict`` gives the affine
+1. the valve currents of the step are stored; in physical fidelity the valve clips them to
+   its rating and its spool lags them (``hydraulics_physical.spool_update``: ``spool``, the
+   mean position over the step ``valve``, which the flows see, and ``clipped``);
+   the fidelity's ``predict`` gives the affine
    end-of-step force F+ = F* - d ydot+ (paper eqs. 11-17 in hydraulics_paper, the chamber
    equations in hydraulics_physical); F* goes to MuJoCo as the actuator force (ctrl) and
    J^2 d as the actuated joint's damping, which the ``discrete`` integrator treats
@@ -92,18 +95,21 @@ STATE_TYPE = PlantStateType([
     ("act", _ACT), ("h", types.float64), ("physical", types.boolean),
     ("alive", _A1), ("current", _A2), ("force", _A2), ("pressure", _A3), ("length", _A2),
     ("predicted", _A2), ("damping", _A2), ("arm", _A2), ("torque", _A2),
-    ("relief_flow", _A3), ("theta", _A2), ("theta_dot", _A2), ("qvel", _A1), ("ctrl", _A1),
+    ("relief_flow", _A3), ("spool", _A2), ("valve", _A2), ("clipped", _A2), ("theta", _A2),
+    ("theta_dot", _A2), ("qvel", _A1), ("ctrl", _A1),
     ("dof_damping", _A1), ("mj", _MJ),
 ])
 
 
 @njit(cache=True)
 def _new_state(act, h, physical, alive, current, force, pressure, length, predicted, damping,
-               arm, torque, relief_flow, theta, theta_dot, qvel, ctrl, dof_damping, mj):
+               arm, torque, relief_flow, spool, valve, clipped, theta, theta_dot, qvel, ctrl,
+               dof_damping, mj):
     s = structref.new(STATE_TYPE)
     s.act, s.h, s.physical = act, h, physical
     s.alive, s.current, s.force, s.pressure, s.length = alive, current, force, pressure, length
     s.predicted, s.damping, s.arm, s.torque = predicted, damping, arm, torque
+    s.spool, s.valve, s.clipped = spool, valve, clipped
     s.relief_flow, s.theta, s.theta_dot, s.qvel, s.ctrl = relief_flow, theta, theta_dot, qvel, ctrl
     s.dof_damping, s.mj = dof_damping, mj
     return s
@@ -121,7 +127,8 @@ def new_state(act: ActuatorSet, h: float, physical: bool, views, data, dof_dampi
     v = views
     return _new_state(act, float(h), bool(physical), v.alive, v.current, v.force, v.pressure,
                       v.length, v.predicted, v.damping, v.arm, v.torque, v.relief_flow,
-                      v.theta, v.theta_dot, data.qvel, data.ctrl, dof_damping, mj)
+                      v.spool, v.valve, v.clipped, v.theta, v.theta_dot, data.qvel, data.ctrl,
+                      dof_damping, mj)
 
 
 @njit(cache=True, inline="always")
@@ -131,8 +138,10 @@ def _prepare(state, act, current) -> None:
     for j in range(n):
         cur[0, j] = current[j]
     if state.physical:
-        hydraulics_physical.predict(state.pressure, state.theta, state.theta_dot, cur, act,
-                                    state.h, predicted, damping, arm, state.length)
+        hydraulics_physical.spool_update(cur, act, state.h, state.spool, state.valve,
+                                         state.clipped)
+        hydraulics_physical.predict(state.pressure, state.theta, state.theta_dot, state.valve,
+                                    act, state.h, predicted, damping, arm, state.length)
     else:
         hydraulics_paper.predict(state.force, state.theta, cur, act, state.h, predicted,
                                  damping, arm)
@@ -152,7 +161,7 @@ def _finish(state, act) -> int:
     for j in range(n):  # tau = J (F* - d J theta_dot+): the torque MuJoCo applied
         torque[0, j] = arm[0, j] * (predicted[0, j] - damping[0, j] * arm[0, j] * theta_dot[0, j])
     if state.physical:
-        hydraulics_physical.commit(state.pressure, state.length, state.theta, state.current,
+        hydraulics_physical.commit(state.pressure, state.length, state.theta, state.valve,
                                    act, state.h, state.relief_flow, state.length)
     else:
         hydraulics_paper.commit(predicted, damping, arm, theta_dot, state.force)

@@ -8,8 +8,11 @@ ChHydraulicActuator, Hopsan's HydraulicCylinderC and Hydraulic43Valve):
     dV2/dt + V2 dp2/dt / beta = Q2 + Q_leak - Q_relief2 + Q_makeup2
     F = A1 p1 - A2 p2 - F_friction(dy/dt),   tau = J F
 
-A critically centred 4/3 valve with spool travel x_v = K_i I: for x_v >= 0 supply feeds
-chamber 1 and chamber 2 drains to tank; for x_v < 0 the reverse:
+A critically centred 4/3 valve with spool travel x_v = K_i x: for x_v >= 0 supply feeds
+chamber 1 and chamber 2 drains to tank; for x_v < 0 the reverse. x is the spool position as
+the current that holds it: the commanded current clipped to the rating +-I_rated (the spool's
+stroke), through a first-order lag of bandwidth f_b (:func:`spool_update`); the kernels
+below take x over the step as their ``current``:
 
     Q = K_v x_v r(dp),   K_v = C_d w sqrt(2 / rho),   r(dp) = dp / (dp^2 + p_lam^2)^(1/4)
 
@@ -40,6 +43,8 @@ the next step are the exact implicit solution. The difference is second order in
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -57,6 +62,36 @@ def _root(dp: float, plam: float):
     s = dp * dp + plam * plam
     q = s**-0.25
     return dp * q, (0.5 * dp * dp + plam * plam) * s**-1.25
+
+
+@njit(cache=True)
+def spool_update(current, act, h, spool, valve, clipped):
+    """The valve's rating and spool lag over one step (arrays (B, n), in place).
+
+    Each commanded current I (A) is clipped to +-I_rated (``clipped`` counts the steps where
+    it was beyond: the spool is driven to its stroke x_max = K_i I_rated). The spool, as the
+    current that holds it (x_v = K_i x), is a first-order lag tau dx/dt = I_c - x, integrated
+    exactly with I_c held over the step: x+ = I_c + (x - I_c) e, e = exp(-h / tau), stable
+    for any tau. ``valve`` gets the spool's mean over the step, I_c + (x - I_c)(1 - e) tau / h:
+    with the pressures held, the flow (linear in x_v) integrated exactly over the step.
+    tau = 0: no lag (x+ = I_c); I_rated = inf: no rating (the ideal valve, bit for bit).
+    """
+    for b in range(current.shape[0]):
+        for j in range(current.shape[1]):
+            lim = act.rated_current[j]
+            c = current[b, j]
+            cc = min(max(c, -lim), lim)
+            if cc != c:
+                clipped[b, j] += 1.0
+            tau = act.spool_tau[j]
+            if tau > 0.0:
+                em1 = math.expm1(-h / tau)  # e - 1, exact for small h / tau
+                x0 = spool[b, j]
+                spool[b, j] = cc + (x0 - cc) * (1.0 + em1)
+                valve[b, j] = cc - (x0 - cc) * em1 * (tau / h)
+            else:
+                spool[b, j] = cc
+                valve[b, j] = cc
 
 
 @njit(cache=True)

@@ -91,6 +91,7 @@ def build_xml(
     segments: int = DEFAULT_SEGMENTS,
     payload_kg: float = 0.0,
     end_stops: bool = False,
+    valves: bool = False,
 ) -> str:
     """The MJCF text of the arm.
 
@@ -104,14 +105,17 @@ def build_xml(
         Initial payload mass (it can change during a run without recompiling).
     end_stops : bool
         Limit the cylinder tendons to their stroke (physical fidelity).
+    valves : bool
+        Size ``userdata`` for the physical valves' state too (physical fidelity).
     """
     segments = check_segments(segments)
     payload_kg = check_payload(payload_kg)
-    return (_header_xml(preset) + _worldbody_xml(preset, *_link3_xml(preset, segments, payload_kg))
+    return (_header_xml(preset, valves)
+            + _worldbody_xml(preset, *_link3_xml(preset, segments, payload_kg))
             + _tendons_xml(preset, segments, end_stops))
 
 
-def _header_xml(preset: Preset) -> str:
+def _header_xml(preset: Preset, valves: bool) -> str:
     """Compiler, options (the discrete integrator at TIMESTEP_S), sizes (the plant state's
     userdata), visual settings and assets."""
     m = preset.mechanism
@@ -123,7 +127,7 @@ def _header_xml(preset: Preset) -> str:
   <option timestep="{TIMESTEP_S}" integrator="discrete" gravity="0 0 {-m.gravity_m_s2:.12g}">
     <flag contact="disable"/>
   </option>
-  <size memory="4M" nuserdata="{userdata_size(len(ACTUATORS))}"/>
+  <size memory="4M" nuserdata="{userdata_size(len(ACTUATORS), valves)}"/>
   <statistic center="0 0 {0.12 * (L1 + reach):.4f}" extent="{1.7 * (L1 + reach):.4f}"/>
   <visual>
     <global offwidth="1280" offheight="720" azimuth="90" elevation="-10"/>
@@ -340,9 +344,10 @@ def build(
     segments: int = DEFAULT_SEGMENTS,
     payload_kg: float = 0.0,
     end_stops: bool = False,
+    valves: bool = False,
 ) -> ArmModel:
     """Compile the arm (see :func:`build_xml`)."""
-    xml = build_xml(preset, segments, payload_kg, end_stops)
+    xml = build_xml(preset, segments, payload_kg, end_stops, valves)
     model = mujoco.MjModel.from_xml_string(xml)
     return ArmModel(preset=preset, segments=segments, xml=xml, model=model)
 

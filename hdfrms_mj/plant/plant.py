@@ -74,7 +74,8 @@ class Plant:
         self.fidelity = check_fidelity(fidelity)
         self.schedule = payload
         end_stops = fidelity == PHYSICAL and preset.physical.end_stops
-        self.arm = build(preset, segments, payload.mass_at(0.0), end_stops=end_stops)
+        self.arm = build(preset, segments, payload.mass_at(0.0), end_stops=end_stops,
+                         valves=fidelity == PHYSICAL)
         self.batch = batch
         self.model = self.arm.model
         self.models = [self.model] * batch  # one shared MjModel

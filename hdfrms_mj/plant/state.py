@@ -28,6 +28,13 @@ onto one MjData's userdata, shaped for the kernels (a batch axis of 1).
 | payload_schedule | (5,) | the payload schedule (:meth:`PayloadSchedule.encode`) |
 | payload_kg | (1,) | the payload mass in force (kg) |
 | payload_next_s | (1,) | time of the next ramp update (s) |
+| spool | (1, n) | physical: spool position at the end of the last step (A that hold it) |
+| valve | (1, n) | physical: the spool's mean position over the last step (A), what the flows saw |
+| clipped | (1, n) | physical: steps so far whose current was beyond the valve's rating |
+
+The last three (:data:`VALVE_FIELDS`) are in the userdata of a model built for physical
+fidelity only (``userdata_size(n, valves=True)``); over a smaller userdata :func:`views` gives
+them as zero arrays of their own, which paper fidelity never reads.
 """
 
 from __future__ import annotations
@@ -52,7 +59,13 @@ FIELDS = (
     ("payload_schedule", (5,)),
     ("payload_kg", (1,)),
     ("payload_next_s", (1,)),
+    ("spool", (1, "n")),
+    ("valve", (1, "n")),
+    ("clipped", (1, "n")),
 )
+# the physical valves' state, last: a paper-fidelity model (built without them) keeps the
+# layout, and the MJCF, it had before the valves had a state
+VALVE_FIELDS = ("spool", "valve", "clipped")
 
 
 class HydraulicViews(NamedTuple):
@@ -70,6 +83,9 @@ class HydraulicViews(NamedTuple):
     arm: np.ndarray
     torque: np.ndarray
     relief_flow: np.ndarray
+    spool: np.ndarray
+    valve: np.ndarray
+    clipped: np.ndarray
     payload_schedule: np.ndarray
     payload_kg: np.ndarray
     payload_next_s: np.ndarray
@@ -77,31 +93,39 @@ class HydraulicViews(NamedTuple):
     theta_dot: np.ndarray
 
 
-def _shapes(n: int):
-    return [(name, tuple(n if d == "n" else d for d in shape)) for name, shape in FIELDS]
+def _shapes(n: int, valves: bool = True):
+    return [(name, tuple(n if d == "n" else d for d in shape)) for name, shape in FIELDS
+            if valves or name not in VALVE_FIELDS]
 
 
-def userdata_size(n: int) -> int:
-    """``nuserdata`` the MJCF must declare for n actuators."""
-    return sum(int(np.prod(shape)) for _, shape in _shapes(n))
+def userdata_size(n: int, valves: bool = True) -> int:
+    """``nuserdata`` the MJCF must declare for n actuators (``valves``: with the physical
+    valves' state)."""
+    return sum(int(np.prod(shape)) for _, shape in _shapes(n, valves))
 
 
-def views(data, n: int, joint_qpos, joint_dof) -> HydraulicViews:
+def views(data, n: int, joint_qpos, joint_dof, valves: bool = True) -> HydraulicViews:
     """Named views onto ``data.userdata`` and the actuated joints' qpos and qvel.
 
     The actuated joints must have consecutive qpos and dof addresses (so that theta and
-    theta_dot are views, not copies).
+    theta_dot are views, not copies). ``valves``: the userdata must hold the physical valves'
+    state; without, a userdata too small for it gives zero stand-ins of its own.
     """
     q0, d0 = int(joint_qpos[0]), int(joint_dof[0])
     if list(joint_qpos) != list(range(q0, q0 + n)) or list(joint_dof) != list(
             range(d0, d0 + n)):
         raise ValueError("the actuated joints must have consecutive qpos and dof addresses")
     ud = data.userdata
-    if ud.shape[0] < userdata_size(n):
+    need = userdata_size(n, valves)
+    if ud.shape[0] < need:
         raise ValueError(f"the model's nuserdata = {ud.shape[0]} is smaller than the "
-                         f"{userdata_size(n)} the plant state needs (<size nuserdata=.../>)")
+                         f"{need} the plant state needs (<size nuserdata=.../>)")
+    held = ud.shape[0] >= userdata_size(n, True)
     out, at = {}, 0
     for name, shape in _shapes(n):
+        if name in VALVE_FIELDS and not held:
+            out[name] = np.zeros(shape)
+            continue
         size = int(np.prod(shape))
         out[name] = ud[at:at + size].reshape(shape)
         at += size

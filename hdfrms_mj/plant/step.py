@@ -66,7 +66,7 @@ class PlantStep:
         self.names = tuple(names or ("motor", "cylinder2", "cylinder3")[:n])
         self.label = label
         self.h = float(model.opt.timestep)
-        self.views = state_views(data, n, joint_qpos, joint_dof)
+        self.views = state_views(data, n, joint_qpos, joint_dof, fidelity == PHYSICAL)
         d0 = int(joint_dof[0])
         self._joint_dof = [int(d) for d in joint_dof]
         self.fused = mjstep.available(model, data)
@@ -85,6 +85,10 @@ class PlantStep:
         torques (n,) they apply; the cylinder lengths follow from the joint angles."""
         v = self.views
         v.current[0] = current
+        # the valve at rest: its spool where the (clipped) holding current puts it
+        rated = self.actuators.rated_current
+        v.spool[0] = v.valve[0] = np.clip(current, -rated, rated)
+        v.clipped[0] = 0.0
         for field, value in ((v.force, force), (v.pressure, pressure), (v.torque, torque)):
             if value is not None:
                 field[0] = value

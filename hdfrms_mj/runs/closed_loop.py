@@ -130,6 +130,7 @@ class ClosedLoop:
         self.path = None  # "fused" or "general" once run
         self.rng = np.random.default_rng(cfg.seed)
         self._views = None
+        self._clipped = np.zeros(3)  # the valves' count of clipped steps at the last row
         arm = self.plant.arm
         self._hq = slice(int(arm.hinge_qpos[0]), int(arm.hinge_qpos[-1]) + 1)
         self._hd = slice(int(arm.hinge_dof[0]), int(arm.hinge_dof[-1]) + 1)
@@ -184,6 +185,12 @@ class ClosedLoop:
             log["chamber_pressure"][row] = plant.chamber_pressure()[0]
             # a relief or anti-cavitation valve passed flow: the limit is hit
             log["pressure_limited"][row] = np.any(plant.relief_flow()[0] != 0.0, axis=1)
+            v = plant.views(0)
+            log["spool_current"][row] = v.spool[0]
+            # the steps since the last row whose current the valve clipped (a running count)
+            clipped = v.clipped[0]
+            log["valve_clipped"][row] = 0.0 if row == 0 else (clipped - self._clipped) / LOG_EVERY
+            self._clipped = clipped.copy()
         if progress is not None and (row + 1) % 1000 == 0:
             progress(t)
         return row + 1

@@ -13,7 +13,9 @@ Table 4 values (RMSE ~1e-3, ISE ~5e-4, IAE ~3e-3) cannot all hold for one error 
 10 s that starts at 0.25 and 0.3 rad; both windows are reported so either reading can be
 compared. ``max_tip_deflection_m``: the largest |w(L3)| of the logged ``tip_deflection``
 (the chain's own tip, from its hinge angles: :func:`link3_tip_deflection`);
-``current_rms_a``: RMS valve current.
+``current_rms_a``: RMS valve current. Physical fidelity adds ``pressure_limited_fraction``
+(rows where a relief or make-up valve passed flow) and ``clipped_fraction`` (the steps whose
+current the valve clipped to its rating).
 """
 
 from __future__ import annotations
@@ -92,4 +94,8 @@ def run_metrics(log) -> dict:
     m["peak_current_a"] = np.max(np.abs(log["current"]), axis=0).tolist()
     if "pressure_limited" in log:
         m["pressure_limited_fraction"] = np.mean(log["pressure_limited"], axis=0).tolist()
+    if "valve_clipped" in log:  # rows after the first: each covers the steps since the last
+        clipped = np.asarray(log["valve_clipped"])[1:]
+        m["clipped_fraction"] = (np.mean(clipped, axis=0).tolist() if len(clipped)
+                                 else [0.0] * 3)
     return m

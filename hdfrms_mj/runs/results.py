@@ -9,6 +9,7 @@ Table 4 cases beside the paper's values.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -26,6 +27,7 @@ AMM_KEYS = ("rmse", "rmse_steady", "max_tip_deflection_m", "wall_time_s")
 COMPARATOR_KEYS = ("controller", "rmse", "rmse_steady", "settling_time_s")
 TABLE4_KEYS = ("rmse", "ise", "iae", "rmse_steady", "ise_steady", "iae_steady",
                "settling_time_s")
+PHYSICAL_KEYS = ("peak_current_a", "clipped_fraction", "pressure_limited_fraction")
 TABLE4_DEFINITIONS = ("RMSE sqrt(mean e^2) rad; ISE integral e^2 dt rad^2 s; IAE integral "
                       "|e| dt rad s; whole run and from 3 s on")
 
@@ -129,14 +131,22 @@ class Table4:
     cases: tuple[str, ...]
     metrics: dict
     paper: dict
+    fidelity: str | None = None  # None: each case's own (paper fidelity, paper preset)
+    preset: str | None = None
 
     def as_dict(self) -> dict:
         """What ``hdfrms table4 --json`` writes: cases, paper, ours (per case: rmse, ise,
-        iae, their ``_steady`` values from 3 s, settling_time_s) and the definitions."""
-        return {"cases": list(self.cases), "paper": self.paper,
-                "ours": {case: {k: self.metrics[case][k] for k in TABLE4_KEYS}
-                         for case in self.cases},
-                "definitions": TABLE4_DEFINITIONS}
+        iae, their ``_steady`` values from 3 s, settling_time_s; in physical fidelity also
+        the peak current, the clipped and pressure-limited fractions), the definitions, and
+        the fidelity and preset where they were chosen."""
+        keys = TABLE4_KEYS + (PHYSICAL_KEYS if self.fidelity == "physical" else ())
+        out = {"cases": list(self.cases), "paper": self.paper,
+               "ours": {case: {k: self.metrics[case].get(k) for k in keys}
+                        for case in self.cases},
+               "definitions": TABLE4_DEFINITIONS}
+        out.update({k: v for k, v in (("fidelity", self.fidelity), ("preset", self.preset))
+                    if v is not None})
+        return out
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write :meth:`as_dict` as JSON to ``path``."""
@@ -205,16 +215,21 @@ def switching_comparison(base: RunResult, progress: Progress | None = None) -> C
                       "currents_sat_vs_sgn.png")
 
 
-def table4_runs(progress: Progress | None = None, fused: bool = True) -> Table4:
-    """Run the six Table 4 cases (``TABLE4_CASES``) as shipped: through the sweep engine
-    (one Ray task a case on a local instance when Ray is installed; the same runs one after
-    the other in this process when it is not), or, with ``fused=False``, here through the
-    general loop."""
+def table4_runs(progress: Progress | None = None, fused: bool = True,
+                fidelity: str | None = None, preset: str | None = None) -> Table4:
+    """Run the six Table 4 cases (``TABLE4_CASES``) as shipped, or in ``fidelity`` on
+    ``preset``: through the sweep engine (one Ray task a case on a local instance when Ray
+    is installed; the same runs one after the other in this process when it is not), or,
+    with ``fused=False``, here through the general loop."""
     if fused:
         from hdfrms_mj.sweep.cases import run_cases
 
-        metrics = run_cases(TABLE4_CASES, progress=progress is not None)
+        metrics = run_cases(TABLE4_CASES, progress=progress is not None, fidelity=fidelity,
+                            preset=preset)
     else:
-        metrics = {case: run_once(load_scenario(case), fused=False, progress=progress).metrics
+        changes = {k: v for k, v in (("fidelity", fidelity), ("preset", preset))
+                   if v is not None}
+        metrics = {case: run_once(dataclasses.replace(load_scenario(case), **changes),
+                                  fused=False, progress=progress).metrics
                    for case in TABLE4_CASES}
-    return Table4(TABLE4_CASES, metrics, PAPER_TABLE4)
+    return Table4(TABLE4_CASES, metrics, PAPER_TABLE4, fidelity, preset)

@@ -54,6 +54,11 @@ SERIES = (
            fidelity="physical"),
     Series("pressure_limited", ("n", 3), "-", "a relief or anti-cavitation valve passed flow",
            dtype=np.bool_, fidelity="physical"),
+    Series("spool_current", ("n", 3), "A", "valve spool positions as the currents that hold "
+           "them (x_v / K_i): the command clipped to the rating, through the spool lag",
+           fidelity="physical"),
+    Series("valve_clipped", ("n", 3), "-", "fraction of the steps since the previous row "
+           "whose current the valve clipped to its rating", fidelity="physical"),
     Series("probe_current", ("n", 3), "A", "the critic's probing signal's share of the "
            "valve current (controllers/critic_learning.py)", learning=True),
     Series("critic_residual", ("n", 2), "-", "the critic's Hamiltonian residual e_P and "

@@ -61,7 +61,8 @@ def get_model(preset_name: str = "feasible", segments: int = _SEGMENTS,
     """The compiled arm (for addresses) and its MJCF."""
     preset = load_preset(preset_name)
     return build(preset, segments, 0.0,
-                 end_stops=fidelity == "physical" and preset.physical.end_stops)
+                 end_stops=fidelity == "physical" and preset.physical.end_stops,
+                 valves=fidelity == "physical")
 
 
 def _environment(task, preset, fidelity, time_limit, environment_kwargs):

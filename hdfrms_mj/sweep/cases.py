@@ -26,11 +26,12 @@ def _rows_with_ray(specs: list, workers: int | None, address: str | None,
 
 
 def run_cases(names, *, workers: int | None = None, address: str | None = None,
-              progress: bool = True, duration_s: float | None = None) -> dict[str, dict]:
-    """{scenario name: metrics} of the named scenarios (``duration_s`` overrides their
-    durations); a case that diverges raises :class:`DivergenceError` (its message), any
-    other failure :class:`HdfrmsError`."""
-    specs = table_runs(tuple(names), duration_s)
+              progress: bool = True, duration_s: float | None = None,
+              fidelity: str | None = None, preset: str | None = None) -> dict[str, dict]:
+    """{scenario name: metrics} of the named scenarios (``duration_s``, ``fidelity`` and
+    ``preset`` override theirs); a case that diverges raises :class:`DivergenceError` (its
+    message), any other failure :class:`HdfrmsError`."""
+    specs = table_runs(tuple(names), duration_s, fidelity, preset)
     try:
         import ray  # noqa: F401
     except ImportError:

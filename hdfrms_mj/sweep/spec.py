@@ -231,11 +231,15 @@ def load_sweep(name_or_path: str | Path) -> Sweep:
     return sweep_from_dict(raw, source, stem)
 
 
-def table_runs(scenarios: tuple | list, duration_s: float | None = None) -> list[RunSpec]:
-    """Runs of the named scenarios as they are (their own seeds): what ``hdfrms table4``
-    sends through the engine."""
+def table_runs(scenarios: tuple | list, duration_s: float | None = None,
+               fidelity: str | None = None, preset: str | None = None) -> list[RunSpec]:
+    """Runs of the named scenarios as they are (their own seeds), or in another ``fidelity``
+    and on another ``preset``: what ``hdfrms table4`` sends through the engine."""
     raw = {"sweep": {"scenario": scenarios[0], "scenario_seed": True},
            "axes": {"scenario": list(scenarios)}}
+    for axis, value in (("fidelity", fidelity), ("preset", preset)):
+        if value is not None:
+            raw["axes"][axis] = [value]
     if duration_s is not None:
         raw["sweep"]["duration_s"] = duration_s
     return sweep_from_dict(raw, "table", "table").runs()

@@ -23,7 +23,7 @@ RUNS = "runs"
 META = "sweep.json"
 PER_JOINT = ("rmse", "ise", "iae", "rmse_steady", "ise_steady", "iae_steady",
              "settling_time_s", "peak_load_pressure_pa", "peak_current_a", "current_rms_a",
-             "pressure_limited_fraction")
+             "pressure_limited_fraction", "clipped_fraction")
 TIMING = ("wall_time_s",)  # measured, so different in every sweep
 
 

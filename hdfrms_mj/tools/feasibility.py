@@ -18,12 +18,20 @@ retracting) and the current I = A1 |v| / (K_v K_i sqrt(dp1)) the flow needs (the
 A1 = A2 = D, J = 1). An instant is flow-starved where no drop is left (a chamber at or
 beyond P_s or P_t).
 
+Valve capacity (physical fidelity with ``[physical] current_rating``): the spool's stroke
+x_max = K_i I_rated passes Q_cap = K_v x_max sqrt(dp1) at the drop dp1 left along the
+trajectory, so the flow margin Q_cap / Q = I_rated / I at every instant (the valve is
+flow-limited where it is below 1), and the datasheet's rated flow is Q_rated =
+K_v x_max sqrt(RATED_DROP_PA), at 35 bar across each metering edge (70 bar through the valve,
+the usual rating of servo-proportional valves).
+
 This is a tool, not a design step: it builds the MuJoCo model for the inverse dynamics.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -41,6 +49,8 @@ from hdfrms_mj.plant.geometry import moment_arm
 from hdfrms_mj.plant.model import build
 from hdfrms_mj.trajectory import paper_trajectory
 
+RATED_DROP_PA = 3.5e6  # the rated flow's drop across one metering edge (35 bar)
+
 
 @dataclass(frozen=True)
 class JointFeasibility:
@@ -55,9 +65,16 @@ class JointFeasibility:
     min_drop_pa: float = 0.0  # smallest drop left across the feeding edge (Pa)
     max_current_a: float = 0.0  # the current the peak flow needs at its drop (A)
     flow_starved_fraction: float = 0.0  # instants with no drop left
+    rated_current_a: float = math.inf  # the valve's rating (inf: no rating)
+    rated_flow_m3_s: float = math.inf  # K_v K_i I_rated sqrt(RATED_DROP_PA)
+    rated_flow_margin: float = math.inf  # rated flow / peak flow
+    min_flow_margin: float = math.inf  # smallest capacity at the drop left / flow
+    flow_limited_fraction: float = 0.0  # instants where the flow needs more than the rating
 
     def as_dict(self) -> dict:
-        return dict(self.__dict__)
+        """The fields, with inf (no rating) as None (JSON has no infinity)."""
+        return {k: (None if isinstance(v, float) and math.isinf(v) else v)
+                for k, v in self.__dict__.items()}
 
 
 @dataclass(frozen=True)
@@ -72,7 +89,9 @@ class FeasibilityReport:
 
     @property
     def feasible(self) -> bool:
-        return all(j.infeasible_fraction == 0.0 for j in self.joints)
+        """No instant beyond the torque capacity, none beyond the valves' flow capacity."""
+        return all(j.infeasible_fraction == 0.0 and j.flow_limited_fraction == 0.0
+                   for j in self.joints)
 
     def as_dict(self) -> dict:
         return {
@@ -119,6 +138,61 @@ def flow_demand(actuators: ActuatorModel, valve: ValveModel, theta, rate, torque
     return flow, drop, current
 
 
+def rated_currents(preset: Preset) -> np.ndarray:
+    """(3,) valve ratings I_rated (A) of the motor and the cylinders; inf where the preset's
+    ``[physical] current_rating`` is off."""
+    if not preset.physical.current_rating:
+        return np.full(3, math.inf)
+    return np.array([t.rated_current_a for t in (preset.motor, preset.cylinder2,
+                                                  preset.cylinder3)])
+
+
+def valve_capacity(valve: ValveModel, rated, flow, current) -> dict:
+    """The valve columns of a joint report (see the module docstring) from the flow (n, 3)
+    m^3/s and the current it needs (n, 3) A along the trajectory, ratings ``rated`` (3,)."""
+    rated_flow = valve.kv * valve.ki * rated * math.sqrt(RATED_DROP_PA)
+    moving = flow > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        margin = np.where(moving, rated / current, np.inf)
+    return {"rated_current_a": rated, "rated_flow_m3_s": rated_flow,
+            "rated_flow_margin": rated_flow / np.max(flow, axis=0),
+            "min_flow_margin": np.min(margin, axis=0),
+            "flow_limited_fraction": np.mean(moving & (current > rated), axis=0)}
+
+
+def report_lines(report: FeasibilityReport) -> list[str]:
+    """What ``hdfrms feasibility`` prints: torque demand against capacity, then flow demand
+    against the valves' capacity at the drop left along the trajectory."""
+    lines = [f"preset {report.preset}, payload {report.payload_kg:g} kg, paper trajectory 0-10 s "
+             f"(rigid inverse dynamics; capacity max(A1, A2)(Ps - Pt)|J|)",
+             f"{'joint':>5} {'max demand':>12} {'max gravity':>12} {'min capacity':>13} "
+             f"{'max capacity':>13} {'infeasible':>11} {'(gravity)':>10}"]
+    for j in report.joints:
+        lines.append(f"{j.joint:>5} {j.max_demand_nm / 1e3:>9.1f} kNm "
+                     f"{j.max_gravity_nm / 1e3:>9.1f} kNm {j.min_capacity_nm / 1e3:>10.1f} kNm "
+                     f"{j.max_capacity_nm / 1e3:>10.1f} kNm {100 * j.infeasible_fraction:>10.1f}%"
+                     f" {100 * j.gravity_infeasible_fraction:>9.1f}%")
+    lines.append("flow (physical fidelity: steady motion through the critically centred valve, "
+                 "at the drop the load pressure leaves)")
+    for j in report.joints:
+        lines.append(f"{j.joint:>5} peak flow {j.max_flow_m3_s * 6e4:8.1f} L/min, smallest drop "
+                     f"left {j.min_drop_pa / 1e6:6.2f} MPa, current needed "
+                     f"{j.max_current_a:7.3f} A, flow-starved "
+                     f"{100 * j.flow_starved_fraction:5.1f}%")
+    lines.append(f"valve capacity (rated flow at {RATED_DROP_PA / 1e6:g} MPa per metering edge; "
+                 "margin = capacity / demand)")
+    for j in report.joints:
+        if math.isinf(j.rated_current_a):
+            lines.append(f"{j.joint:>5} no rating ([physical] current_rating = false)")
+            continue
+        lines.append(f"{j.joint:>5} rated {j.rated_current_a:6.3f} A, rated flow "
+                     f"{j.rated_flow_m3_s * 6e4:8.1f} L/min (margin {j.rated_flow_margin:5.2f}), "
+                     f"at the drop left: smallest margin {j.min_flow_margin:5.2f}, flow-limited "
+                     f"{100 * j.flow_limited_fraction:5.1f}%")
+    lines.append(f"feasible: {str(report.feasible).lower()}")
+    return lines
+
+
 def inverse_dynamics(preset: Preset, payload_kg: float, theta, rate, acc):
     """(demand, gravity) joint torques (n, 3) with link 3 held straight."""
     arm = build(preset, 1, payload_kg)
@@ -151,7 +225,9 @@ def feasibility(preset: Preset, payload_kg: float, duration_s: float = 10.0,
     demand, gravity = inverse_dynamics(preset, payload_kg, theta, rate, acc)
     actuators = actuator_model(preset)
     capacity = joint_capacity(actuators, theta)
-    flow, drop, current = flow_demand(actuators, valve_model(preset), theta, rate, demand)
+    valve = valve_model(preset)
+    flow, drop, current = flow_demand(actuators, valve, theta, rate, demand)
+    cap = valve_capacity(valve, rated_currents(preset), flow, current)
     joints = tuple(
         JointFeasibility(
             joint=j + 1,
@@ -165,6 +241,7 @@ def feasibility(preset: Preset, payload_kg: float, duration_s: float = 10.0,
             min_drop_pa=float(np.min(drop[:, j])),
             max_current_a=float(np.max(current[:, j])),
             flow_starved_fraction=float(np.mean(drop[:, j] <= 0)),
+            **{key: float(value[j]) for key, value in cap.items()},
         )
         for j in range(3)
     )

@@ -17,6 +17,7 @@ DivergenceError naming the time and the cylinder.
 from __future__ import annotations
 
 import copy
+import math
 import time
 
 import mujoco
@@ -65,7 +66,8 @@ def actuator_set(spec: RigSpec, theta_weight: float = 0.5,
         y_max=one(c["length_max_m"]), viscous=one(c["viscous_damping_ns_m"]),
         coulomb=one(c.get("coulomb_friction_n", 0.0)),
         stribeck=one(c.get("stribeck_friction_n", 0.0)), dead2=one(c["dead_volume_rod_m3"]),
-        force_weight=one(force_weight), fluid=fluid)
+        force_weight=one(force_weight), rated_current=one(math.inf), spool_tau=one(0.0),
+        fluid=fluid)
 
 
 def rig_xml(spec: RigSpec, dt: float) -> str:
