@@ -9,6 +9,7 @@ import pytest
 
 from hdfrms_mj.cli import main
 from hdfrms_mj.outputs.video import read_video
+from hdfrms_mj.params import load_preset
 from hdfrms_mj.runs.metrics import tracking_metrics
 from hdfrms_mj.runs.scenarios import load_scenario, shipped_scenarios
 
@@ -240,7 +241,12 @@ def test_physical_fidelity_tracks_on_feasible_and_reports_the_limits_of_paper(tm
     m = json.loads((out / "metrics.json").read_text())
     assert np.all(np.array(m["rmse_steady"]) < 2e-3), m["rmse_steady"]
     assert max(m["pressure_limited_fraction"]) == 0.0
-    capsys.readouterr()
+    # the valves' rating: the peak current within it, the clipped fraction reported (none)
+    preset = load_preset("feasible")
+    rated = [t.rated_current_a for t in (preset.motor, preset.cylinder2, preset.cylinder3)]
+    assert np.all(np.array(m["peak_current_a"]) < rated)
+    assert m["clipped_fraction"] == [0.0, 0.0, 0.0]
+    assert "valve currents clipped to their rating: joint 1 0.00 %" in capsys.readouterr().out
     out = tmp_path / "paper"
     assert main(["run", "nominal-0kg", "--fidelity", "physical", "--duration", "5", "--out",
                  str(out)]) == 0

@@ -61,14 +61,25 @@ def test_physical_servo_pushes_towards_its_target_and_keeps_the_sum(feasible):
     assert np.allclose(ctl.parts.sum(axis=0), ctl.current, rtol=1e-12, atol=0)
 
 
+def _rated(preset):
+    return np.array([t.rated_current_a for t in (preset.motor, preset.cylinder2,
+                                                 preset.cylinder3)])
+
+
 def test_composite_tracks_within_2e3_rad_on_the_physical_plant_at_600kg(feasible):
-    """nominal-600kg in physical fidelity, 5 s: RMS from 3 s below 2e-3 rad and peak below
-    1e-2 rad on every joint (issue 14; 10 s runs give 8.5e-5 / 1.2e-4 rad RMS on joints 2 / 3,
-    docs/controller.md), no relief or anti-cavitation flow, every chamber strictly between
-    tank and supply pressure."""
+    """nominal-600kg in physical fidelity, 5 s, with the valves' rating and 50 Hz spool lag:
+    RMS from 3 s below 2e-3 rad and peak below 1e-2 rad on every joint (issue 14; 10 s runs
+    give about 1e-4 rad RMS, docs/controller.md), no relief or anti-cavitation flow, every
+    chamber strictly between tank and supply pressure, the commanded current within the
+    valve's rating (none clipped) and the spool never past its stroke."""
     from hdfrms_mj import api
 
-    log = api.run("nominal-600kg", fidelity="physical", preset="feasible", duration_s=5.0).log
+    result = api.run("nominal-600kg", fidelity="physical", preset="feasible", duration_s=5.0)
+    log = result.log
+    rated = _rated(feasible)
+    assert np.all(np.abs(log["current"]).max(axis=0) < rated)
+    assert result.metrics["clipped_fraction"] == [0.0, 0.0, 0.0]
+    assert np.all(np.abs(log["spool_current"]) <= rated)
     late = log["t"] >= 3.0
     error = (log["theta"] - log["theta_ref"])[late]
     assert np.all(np.sqrt(np.mean(error**2, axis=0)) < 2e-3)
@@ -105,3 +116,25 @@ def test_feasibility_flow_demand_is_what_the_plant_valve_passes(feasible):
             assert q1 == pytest.approx(model.area1[j] * v, rel=1e-9)
             assert q2 == pytest.approx(-model.area2[j] * v, rel=1e-9)
             assert flow[i, j] == pytest.approx(model.area1[j] * abs(v), rel=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario,duration,bound", [("uncertain-600kg", 5.0, 3e-3),
+                                                      ("payload-drop-2s", 4.0, 5e-3)])
+def test_uncertainty_and_a_payload_drop_on_the_physical_plant(feasible, scenario, duration,
+                                                              bound):
+    """Issue 14 on the physical plant with its rated, lagging valves: uncertain-600kg tracks
+    at RMS from 3 s below 3e-3 rad; after the 600 -> 0 kg drop at 2 s every joint is back
+    below 5e-3 rad within 1 s (from 3 s on). No pressure limit hit, no current clipped."""
+    from hdfrms_mj import api
+
+    result = api.run(scenario, fidelity="physical", preset="feasible", duration_s=duration)
+    log, m = result.log, result.metrics
+    error = (log["theta"] - log["theta_ref"])[log["t"] >= 3.0]
+    if scenario == "uncertain-600kg":
+        assert np.all(np.sqrt(np.mean(error**2, axis=0)) < bound), m["rmse_steady"]
+    else:
+        assert np.all(np.max(np.abs(error), axis=0) < bound)
+    assert max(m["pressure_limited_fraction"]) == 0.0
+    assert m["clipped_fraction"] == [0.0, 0.0, 0.0]
+    assert np.all(np.array(m["peak_current_a"]) < _rated(feasible))
