@@ -146,3 +146,30 @@ def test_the_servo_lead_makes_the_spool_faster(feasible):
     reached = int(np.argmax(ends[:, 1] >= (1 - math.exp(-1)) * target)) + 1
     assert reached * H < tau / 3
     assert ends[-1, 1] == pytest.approx(target, rel=1e-6)
+
+
+def test_table4_runs_on_the_physical_plant_and_prints_its_valve_rows():
+    """`hdfrms table4 --fidelity physical --preset feasible`: every case through the sweep
+    engine in physical fidelity on `feasible`; the table says so and adds, per case, the peak
+    current and the clipped and pressure-limited fractions (lines under 100 characters)."""
+    from hdfrms_mj import api
+    from hdfrms_mj.outputs.reports import table4_text
+    from hdfrms_mj.runs.metrics import PAPER_TABLE4, TABLE4_CASES
+    from hdfrms_mj.sweep.spec import table_runs
+
+    specs = table_runs(TABLE4_CASES, fidelity="physical", preset="feasible")
+    assert [s.values["scenario"] for s in specs] == list(TABLE4_CASES)
+    assert all(s.scenario.fidelity == "physical" and s.scenario.preset == "feasible"
+               for s in specs)
+    fake = {k: [1e-3, 2e-3, 3e-3] for k in ("rmse", "ise", "iae", "rmse_steady",
+                                             "ise_steady", "iae_steady", "settling_time_s")}
+    fake |= {"peak_current_a": [0.29, 0.15, 0.024], "clipped_fraction": [0.0, 0.5, 0.0],
+             "pressure_limited_fraction": [0.0, 0.0, 0.25]}
+    table = api.Table4(TABLE4_CASES, {c: fake for c in TABLE4_CASES}, PAPER_TABLE4,
+                       "physical", "feasible")
+    saved = table.as_dict()
+    assert saved["fidelity"] == "physical" and saved["preset"] == "feasible"
+    text = table4_text(saved)
+    assert text.splitlines()[1] == "every case in fidelity physical, preset feasible"
+    assert "0.15 A" in text and "50.0%" in text and "25.0%" in text
+    assert max(len(line) for line in text.splitlines()) < 100

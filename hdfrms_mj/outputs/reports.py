@@ -57,10 +57,10 @@ def table4_text(table: dict) -> str:
     joint, ours over the whole run | from 3 s, (the paper's); lines under 100 characters."""
     cases, ours, paper = table["cases"], table["ours"], table["paper"]
     plant = ", ".join(f"{k} {table[k]}" for k in ("fidelity", "preset") if k in table)
-    lines = ["Table 4, with uncertainties: ours, whole run|from 3 s, (the paper's)"
-             + (f"; {plant}" if plant else ""),
-             "definitions: RMSE = sqrt(mean e^2) rad, ISE = int e^2 dt rad^2 s, IAE = int |e| "
-             "dt rad s (H11)"]
+    lines = ["Table 4, with uncertainties: ours, whole run|from 3 s, (the paper's)"]
+    lines += [f"every case in {plant}"] if plant else []
+    lines.append("definitions: RMSE = sqrt(mean e^2) rad, ISE = int e^2 dt rad^2 s, IAE = "
+                 "int |e| dt rad s (H11)")
     lines.append(f"\n{'':7}" + "".join(f"{f'joint {j + 1}':>29}" for j in range(3)))
     for k, case in enumerate(cases):
         lines.append(f"{case}:")
