@@ -27,7 +27,7 @@ with the same s_f, sat, F^ and feedforward weights as :func:`controllers.servo.s
 
 so I = I_s2 + I_f2 + I_f1 holds exactly: the slow layers keep their linear-design currents
 (they say, through F_s, what force each actuator must give) and I_f1 is what the valve needs
-on top at the measured pressures p1, p2 (Pa), the rod position and speed. Three departures
+on top at the measured pressures p1, p2 (Pa), the rod position and speed. Four departures
 from the paper's servo, each measured (docs/controller.md):
 
 - the pressure force F = A1 p1 - A2 p2 must also carry the rod's friction
@@ -38,7 +38,12 @@ from the paper's servo, each measured (docs/controller.md):
   commands (theta_r_dot + v / k2, :mod:`controllers.slow_manifold`);
 - xi is :data:`PHYSICAL_XI` (boundary-layer bandwidths xi / phi of 270 / 180 / 70 1/s): at
   the paper's 2700-3600 1/s the loop drives the chambers into relief and cavitation at
-  300-600 kg, and at 280 1/s joint 3's cylinder rings with its first link segment at 1.5 kHz.
+  300-600 kg, and at 280 1/s joint 3's cylinder rings with its first link segment at 1.5 kHz;
+- where the valve's spool lags the current (tau = 1 / (2 pi f_b), the designer's
+  ``valve.spool_tau``), the current I above goes through a lead-lag
+  (tau s + 1) / (tau / SPOOL_LEAD s + 1) (:func:`spool_lead`): the spool then follows I
+  through a lag SPOOL_LEAD times faster than its own; without it a 50-100 Hz spool made
+  joint 2's force loop ring at 65 Hz and its valve clip 40-50 % of the steps at 600 kg.
 """
 
 from __future__ import annotations
