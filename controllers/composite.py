@@ -177,8 +177,9 @@ def _slow_law(state, t, theta, theta_dot):
 
 
 def composite_step_function(t, first, theta, theta_dot, actuator_force, hinge_angles,
-                            hinge_rates, state):
-    """One step of I = I_s2 + I_f2 + I_f1 (see the module docstring) into ``state``."""
+                            hinge_rates, chamber_pressures, state):
+    """One step of I = I_s2 + I_f2 + I_f1 (see the module docstring) into ``state``;
+    ``chamber_pressures`` (3, 2) Pa are read by the physical servo only."""
     reference_step(state.reference, t)
     _errors_and_rates(state, theta, theta_dot)
     _slow_law(state, t, theta, theta_dot)
@@ -192,6 +193,7 @@ def composite_step_function(t, first, theta, theta_dot, actuator_force, hinge_an
             * state.slow.actuators.flow_gain[j] * state.vibration.current[j] \
             / state.slow.actuators.leakage[j]
     if state.servo.physical:
+        state.servo.pressure[:, :] = chamber_pressures
         physical_servo_step(state.servo, state.target, actuator_force, state.slow,
                             state.vibration.current, theta, theta_dot, state.dt, first)
     else:
@@ -372,7 +374,6 @@ class CompositeController:
                  "last_current": self.last_current, "current": self.current,
                  "parts": self.parts, "modal": self.modal, "diagnostics": self.diagnostics}
         self.state = _new_state(*(parts[name] for name in STATE_FIELDS))
-        self._pressure = self.state.servo.pressure  # shared with the record
         if theta0 is not None and cfg.vibration and not self.schedule(theta0, 0.0):
             failure = self.failed_designs.pop()
             raise HdfrmsError(f"the vibration LQR has no design at the initial pose "
@@ -390,8 +391,7 @@ class CompositeController:
             if m.chamber_pressures.shape != (3, 2):
                 raise HdfrmsError("the physical servo needs the chamber pressures (3, 2) Pa "
                                   "in the measurement (physical fidelity)")
-            self._pressure[:] = m.chamber_pressures
         composite_step(t, first, m.theta, m.theta_dot, m.actuator_force, m.hinge_angles,
-                       m.hinge_rates, self.state)
+                       m.hinge_rates, m.chamber_pressures, self.state)
         self._steps += 1
         return self.current

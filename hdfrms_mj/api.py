@@ -133,8 +133,8 @@ def run(scenario: str | os.PathLike | Scenario, *, controller: str | None = None
     plant : {"mujoco", "amm"}
         The MuJoCo arm, or the assumed-mode model in the same loop (paper fidelity only).
     fused : bool
-        The compiled fused loop where it applies (the composite controller on the MuJoCo
-        plant in paper fidelity); False forces the general path.
+        The compiled fused loop where it applies (the composite controller or its ASMC
+        comparator on the MuJoCo plant, either fidelity); False forces the general path.
     progress : callable, optional
         ``progress(label, t_s, total_s)``, see the module's docstring.
     **controller_options

@@ -131,21 +131,9 @@ def cmd_bench(args) -> int:
         from hdfrms_mj.tools.bench import report_suite
 
         return report_suite(args.task, args.steps, args.json)
-    from hdfrms_mj.outputs.files import write_json
-    from hdfrms_mj.tools.bench import run_bench
+    from hdfrms_mj.tools.bench import report
 
-    result = run_bench(steps=args.steps)
-    for row in result["runs"]:
-        print(f"N = {row['segments']:>2}: bare mj_step {row['bare_us_per_step']:6.1f} us, "
-              f"closed loop {row['closed_loop_us_per_step']:6.1f} us (x{row['ratio']:.2f}), "
-              f"real-time factor {row['realtime_factor']:.2f}")
-    b = result["batch"]
-    print(f"batch of {b['batch']} (the plant's hydraulic step, held currents): bare "
-          f"{b['bare_us_per_step']:.1f} us, with hydraulics "
-          f"{b['closed_loop_us_per_step']:.1f} us per run-step (x{b['ratio']:.2f})")
-    if args.json:
-        write_json(args.json, result)
-    return 0
+    return report(args.steps, args.json)
 
 
 def cmd_model(args) -> int:

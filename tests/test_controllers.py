@@ -187,18 +187,32 @@ def test_uncertainty_keeps_the_bound_and_sat_chatters_less_than_sgn(paper):
     assert np.all(hf_sat <= hf_sgn) and hf_sgn[1] > 2 * hf_sat[1]
 
 
-def test_fused_fast_path_gives_the_same_log_as_the_general_path(paper):
+@pytest.mark.parametrize("fidelity, preset, options", [
+    ("paper", "paper", {}), ("physical", "feasible", {}),
+    ("paper", "paper", {"schedule_every": 120}),  # a period the loop's hand-backs must meet
+])
+def test_fused_fast_path_gives_the_same_log_as_the_general_path(fidelity, preset, options):
+    """A payload step with the uncertainty on: every log key bitwise the same (in physical
+    fidelity the chamber pressures, relief flags and the physical servo's currents too)."""
+    from hdfrms_mj.params import load_preset
     from hdfrms_mj.runs.closed_loop import Uncertainty
 
     logs = []
     for fast in (True, False):
-        cfg = RunConfig(paper, "paper", 10, PayloadSchedule.step(600.0, 200.0, 0.1),
-                        duration_s=0.3, uncertainty=Uncertainty(), seed=3, fused=fast)
-        loop = ClosedLoop(cfg, make_controller("composite", cfg))
+        cfg = RunConfig(load_preset(preset), fidelity, 10,
+                        PayloadSchedule.step(600.0, 200.0, 0.1), duration_s=0.3,
+                        uncertainty=Uncertainty(), seed=3, fused=fast)
+        ctl = make_controller("composite", cfg, **options)
+        loop = ClosedLoop(cfg, ctl)
         logs.append(loop.run())
         assert loop.path == ("fused" if fast else "general")
-    for key in ("theta", "current", "current_parts", "load_pressure", "qpos", "q", "payload"):
+        assert ctl.config.servo == ("physical" if fidelity == "physical" else "paper")
+    keys = set(logs[1]) - {"wall_time_s"}
+    assert set(logs[0]) - {"wall_time_s"} == keys
+    assert fidelity == "paper" or {"chamber_pressure", "pressure_limited"} <= keys
+    for key in sorted(keys):
         np.testing.assert_array_equal(logs[0][key], logs[1][key], err_msg=key)
+    assert np.ptp(logs[0]["payload"]) == 400.0  # the step happened inside the run
 
 
 def _measurements(n, segments=10, seed=4):
@@ -221,10 +235,10 @@ def test_compiled_step_from_python_and_from_a_compiled_loop_equals_the_general_p
     from numba import njit
 
     @njit
-    def loop(step, state, t, thetas, rates, forces, hinges, hinge_rates, currents):
+    def loop(step, state, t, thetas, rates, forces, hinges, hinge_rates, pressures, currents):
         for n in range(t.shape[0]):
             step(t[n], n == 0, thetas[n], rates[n], forces[n], hinges[n], hinge_rates[n],
-                 state)
+                 pressures[n], state)
             currents[n] = state.current
 
     ms = _measurements(300)
@@ -233,7 +247,8 @@ def test_compiled_step_from_python_and_from_a_compiled_loop_equals_the_general_p
     general.reset(theta0)
     want = np.array([general(n * 1e-4, m).copy() for n, m in enumerate(ms)])
     stack = [np.array([getattr(m, k) for m in ms]) for k in
-             ("theta", "theta_dot", "actuator_force", "hinge_angles", "hinge_rates")]
+             ("theta", "theta_dot", "actuator_force", "hinge_angles", "hinge_rates",
+              "chamber_pressures")]
     for mode in ("python", "compiled"):
         ctl = CompositeController(paper, 300.0, 10)
         ctl.reset(theta0)
@@ -246,7 +261,7 @@ def test_compiled_step_from_python_and_from_a_compiled_loop_equals_the_general_p
         if mode == "python":
             for n, m in enumerate(ms):
                 step(t[n], n == 0, m.theta, m.theta_dot, m.actuator_force, m.hinge_angles,
-                     m.hinge_rates, state)
+                     m.hinge_rates, m.chamber_pressures, state)
                 got[n] = ctl.current
         else:
             loop(step, state, t, *stack, got)

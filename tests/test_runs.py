@@ -190,8 +190,10 @@ def test_bench_measures_closed_loop_against_bare_stepping(tmp_path):
     for key in ("bare_us_per_step", "closed_loop_us_per_step", "ratio", "segments",
                 "realtime_factor"):
         assert key in data and key in data["batch"]
-    assert [r["segments"] for r in data["runs"]] == [5, 10, 20, 40]
-    assert all(r["ratio"] > 1 for r in data["runs"])
+    for key, fidelity in (("runs", "paper"), ("physical_runs", "physical")):
+        assert [r["segments"] for r in data[key]] == [5, 10, 20, 40]
+        assert all(r["ratio"] > 1 and r["fidelity"] == fidelity for r in data[key])
+        assert all(r["path"] == "fused" for r in data[key])  # both in the compiled loop
 
 
 @pytest.mark.slow

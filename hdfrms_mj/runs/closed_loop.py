@@ -82,8 +82,8 @@ class RunConfig:
     seed: int = 0
     reference: SinusoidReference = field(default_factory=SinusoidReference.paper)
     plant: str = "mujoco"  # or "amm": the assumed-mode model in the same loop (amm_plant.py)
-    # fused compiled steps for the composite controller on the MuJoCo plant in paper fidelity
-    # (False: the general path, the same log)
+    # fused compiled steps for the composite controller on the MuJoCo plant, either fidelity,
+    # without sensor noise (False: the general path, the same log)
     fused: bool = True
 
 
@@ -200,8 +200,7 @@ class ClosedLoop:
         if hasattr(ctl, "extra_log"):  # the critic's learning series (probe_current, ...)
             log.update(ctl.extra_log(n_log))
         fused = (cfg.fused and callable(getattr(ctl, "compiled", None))
-                 and cfg.fidelity == "paper" and cfg.sensor_noise == 0 and plant.batch == 1
-                 and cfg.plant == "mujoco")
+                 and cfg.sensor_noise == 0 and plant.batch == 1 and cfg.plant == "mujoco")
         # the plant's compiled step calls MuJoCo's C mj_step (plant.mjstep); without it, the
         # general path
         fused = fused and plant.steppers[0].fused
@@ -274,28 +273,35 @@ class ClosedLoop:
         return row
 
     def _run_fused(self, log, steps, progress) -> int:
-        """The composite controller on the MuJoCo plant in paper fidelity: the whole loop in
-        compiled code (fast_step.run_steps, the plant's compiled step in it), handing back to
-        Python every 50 steps (5 ms) for the LQR rescheduling and the progress, and wherever
-        the payload changes. The same arithmetic as the general path: the logs are
-        identical."""
+        """The composite controller on the MuJoCo plant (paper or physical fidelity): the
+        whole loop in compiled code (fast_step.run_steps, the plant's compiled step in it),
+        handing back to Python at each LQR rescheduling (every 500 steps, 50 ms, by default)
+        and wherever the payload changes. The same arithmetic as the general path: the logs
+        are identical."""
         from hdfrms_mj.runs import fast_step
 
         cfg, plant, ctl = self.cfg, self.plant, self.controller
         stepper, data = plant.steppers[0], plant.datas[0]
-        m = self._measure(False)  # views into the plant's and MuJoCo's arrays
+        # views into the plant's and MuJoCo's arrays (in physical fidelity the force is an
+        # array of its own, which the loop fills from the chamber pressures each step)
+        m = self._measure(False)
         offset = np.zeros(3)
         current = np.zeros(3)  # the valve currents of each step (pre writes them)
         lp = np.zeros((1, 3))  # load pressure before each step's current (pre writes it)
         ctl_step, ctl_state = ctl.compiled()
         ctl_out = (ctl.parts, ctl.modal, ctl.critic_weights)  # views, for the log
-        sensors = (m.actuator_force, m.hinge_angles, m.hinge_rates, data.qpos)
+        sensors = (m.actuator_force, m.hinge_angles, m.hinge_rates, data.qpos,
+                   stepper.views.pressure[0])
         unc_args = (*self._fused_draws(steps), self._c_nominal, offset, data.qfrc_applied,
                     plant.arm.joint_dof)
         logs = (log["t"], log["theta"], log["q"], log["load_pressure"], log["current"],
-                log["current_parts"], log["critic_weights"], log["payload"], log["qpos"])
+                log["current_parts"], log["critic_weights"], log["payload"], log["qpos"],
+                log.get("chamber_pressure", np.zeros((0, 3, 2))),
+                log.get("pressure_limited", np.zeros((0, 3), np.bool_)))
         every = ctl.schedule_every
-        chunk = 50  # steps between hand-backs (5 ms), a divisor of `every`
+        # steps between hand-backs: the rescheduling period, so that every redesign falls on
+        # a hand-back whatever schedule_every is (500 steps where vibration control is off)
+        chunk = every or 500
         ctl.start(m.theta_dot)
         changing = cfg.payload.kind != "constant"  # a constant payload never hands back
         n, row = 0, 0

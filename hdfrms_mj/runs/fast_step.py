@@ -1,14 +1,19 @@
-"""Fused compiled steps for the common case: composite controller, paper fidelity, one run.
+"""Fused compiled steps for the common case: the composite controller (or its ASMC
+comparator) on one MuJoCo plant, in paper or physical fidelity, without sensor noise.
 
 Each 0.1 ms step, in compiled code: the plant's load-pressure reading
-(:func:`hdfrms_mj.plant.compiled.load_pressure`), the controller's compiled step (from its
-``compiled()``: :mod:`controllers.compiled`), the uncertainty's current offset, the log row,
-and the plant's compiled step (:func:`hdfrms_mj.plant.compiled.plant_step`: predict, write,
-MuJoCo's mj_step, commit, check) on the plant's state record (a
-:class:`~hdfrms_mj.plant.compiled.PlantState`). :func:`run_steps` loops over them without
-leaving compiled code; ClosedLoop._run_fused hands control back to Python every 50 steps and
-wherever the payload changes. Same arithmetic as the general path (the same controller step,
-the same plant step), so logs are identical; it only saves the Python between them.
+(:func:`hdfrms_mj.plant.compiled.load_pressure`); in physical fidelity the actuator forces
+A1 p1 - A2 p2 from the chamber pressures (:func:`chamber_force`, what the general path's
+``PlantStep.actuator_force`` gives); the controller's compiled step (from its
+``compiled()``: :mod:`controllers.compiled`, which reads the chamber pressures in physical
+fidelity); the uncertainty's current offset; the log row (in physical fidelity with the
+chamber pressures and the relief flags); and the plant's compiled step
+(:func:`hdfrms_mj.plant.compiled.plant_step`: predict, write, MuJoCo's mj_step, commit,
+check) on the plant's state record (a :class:`~hdfrms_mj.plant.compiled.PlantState`).
+:func:`run_steps` loops over them without leaving compiled code; ClosedLoop._run_fused hands
+control back to Python every 50 steps and wherever the payload changes. Same arithmetic as
+the general path (the same controller step, the same plant step, the same products and
+differences for the forces), so logs are identical; it only saves the Python between them.
 """
 
 from __future__ import annotations
@@ -23,13 +28,24 @@ DONE = -1  # run_steps reached the last step (after its log row)
 
 
 @njit(cache=True)
-def pre(t, first, plant, ctl_step, ctl_state, force_meas, hinge, hinge_rate, offset, current,
-        load_pressure):
+def chamber_force(plant, out):
+    """F = A1 p1 - A2 p2 (n,) in N (N m for the motor) from the chamber pressures (Pa): the
+    physical plant's actuator force, as its pressure transducers give it."""
+    act, pressure = plant.act, plant.pressure
+    for j in range(out.shape[0]):
+        out[j] = act.area1[j] * pressure[0, j, 0] - act.area2[j] * pressure[0, j, 1]
+
+
+@njit(cache=True)
+def pre(t, first, plant, ctl_step, ctl_state, sensors, offset, current, load_pressure):
     """The readings at t, the controller and the step's valve currents (3,) into current."""
+    force_meas, hinge, hinge_rate, _, pressure = sensors
     # the load-pressure reading of the state at t (before this step's current is applied)
     compiled.load_pressure(plant, load_pressure)
+    if plant.physical:  # (in paper fidelity force_meas is the plant's own force array)
+        chamber_force(plant, force_meas)
     ctl_step(t, first, plant.theta[0], plant.theta_dot[0], force_meas, hinge, hinge_rate,
-             ctl_state)
+             pressure, ctl_state)
     ctl_current = ctl_state.current
     for j in range(current.shape[0]):
         current[j] = ctl_current[j] + offset[j]
@@ -47,8 +63,21 @@ def _uncertainty(t, d, unc, psi, force):
 
 
 @njit(cache=True)
+def _log_physical(row, plant, chamber_log, limited_log):
+    """The chamber pressures (Pa) and whether a relief or anti-cavitation valve passed flow
+    in the last step, per actuator (the general path's ``chamber_pressure`` and
+    ``pressure_limited``)."""
+    pressure, relief = plant.pressure, plant.relief_flow
+    for j in range(chamber_log.shape[1]):
+        chamber_log[row, j, 0] = pressure[0, j, 0]
+        chamber_log[row, j, 1] = pressure[0, j, 1]
+        limited_log[row, j] = relief[0, j, 0] != 0.0 or relief[0, j, 1] != 0.0
+
+
+@njit(cache=True)
 def _log(row, t, plant, load_pressure, current, ctl_out, qpos, logs, payload_kg):
-    t_log, th_log, q_log, lp_log, cur_log, parts_log, w_log, m_log, qpos_log = logs
+    t_log, th_log, q_log, lp_log, cur_log, parts_log, w_log, m_log, qpos_log, chamber_log, \
+        limited_log = logs
     parts, modal, weights = ctl_out
     t_log[row] = t
     for j in range(3):
@@ -64,6 +93,8 @@ def _log(row, t, plant, load_pressure, current, ctl_out, qpos, logs, payload_kg)
     m_log[row] = payload_kg
     for i in range(qpos.shape[0]):
         qpos_log[row, i] = qpos[i]
+    if plant.physical:
+        _log_physical(row, plant, chamber_log, limited_log)
 
 
 @njit(cache=True)
@@ -72,26 +103,28 @@ def run_steps(n0, n1, last, dt, plant, sensors, ctl_step, ctl_state, ctl_out, un
     """Steps n0 .. n1 - 1 of the fused loop without leaving compiled code.
 
     ``plant``: the plant's PlantState; ``sensors``: (actuator force, hinge angles, hinge
-    rates, qpos) views; ``ctl_step``, ``ctl_state``: the controller's compiled step and its
-    state (``ctl.compiled()``), passed on their own (a tuple of arrays only is typed by
-    numba's C fast path); ``ctl_out``: views of its (parts, modal estimate, critic weights)
-    for the log; ``unc``: (scale, draw_row, draws, C~, offset, qfrc_applied, joint_dof),
-    draws precomputed with ``draw_row[n]`` >= 0 where one is due. Per step: the draw,
-    :func:`pre`, the log row every ``log_every`` steps, the plant step. Returns (next step,
-    next log row, code): code 0 ran through, :data:`DONE` reached step ``last`` (after its
-    log row), else the plant step's status (its step is the returned one minus 1).
+    rates, qpos, chamber pressures (3, 2)) views (the force: the plant's own array in paper
+    fidelity, one :func:`chamber_force` fills in physical fidelity); ``ctl_step``,
+    ``ctl_state``: the controller's compiled step and its state (``ctl.compiled()``), passed
+    on their own (a tuple of arrays only is typed by numba's C fast path); ``ctl_out``: views
+    of its (parts, modal estimate, critic weights) for the log; ``unc``: (scale, draw_row,
+    draws, C~, offset, qfrc_applied, joint_dof), draws precomputed with ``draw_row[n]`` >= 0
+    where one is due; ``logs``: the log's arrays, the last two (chamber pressures, relief
+    flags) written in physical fidelity only. Per step: the draw, :func:`pre`, the log row
+    every ``log_every`` steps, the plant step. Returns (next step, next log row, code): code
+    0 ran through, :data:`DONE` reached step ``last`` (after its log row), else the plant
+    step's status (its step is the returned one minus 1).
     """
     psi = np.zeros(3)
     force = np.zeros(3)
-    force_meas, hinge, hinge_rate, qpos = sensors
+    qpos = sensors[3]
     draw_row = unc[1]
     for n in range(n0, n1):
         t = n * dt
         d = draw_row[n]
         if d >= 0:
             _uncertainty(t, d, unc, psi, force)
-        pre(t, n == 0, plant, ctl_step, ctl_state, force_meas, hinge, hinge_rate, unc[4],
-            current, load_pressure)
+        pre(t, n == 0, plant, ctl_step, ctl_state, sensors, unc[4], current, load_pressure)
         if n % log_every == 0:
             _log(row, t, plant, load_pressure, current, ctl_out, qpos, logs, payload_kg)
             row += 1

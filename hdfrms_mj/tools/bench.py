@@ -1,10 +1,11 @@
 """Throughput: the closed loop against bare mj_step of the same model, in the same run.
 
-``run_bench`` measures the closed loop (the fused compiled path of the composite controller in
-paper fidelity) at N = 5, 10, 20, 40 link-3 segments, a batch of plants under held currents,
-and the one-cylinder test rig (examples/rig_boom.toml) in the compiled plant step; each
-against a bare ``mujoco.mj_step`` loop of the same model timed in the same process. Compare
-the ratios: the machine's load moves the absolute times.
+``run_bench`` measures the closed loop (the fused compiled path of the composite controller) at
+N = 5, 10, 20, 40 link-3 segments in paper fidelity (the ``paper`` preset) and in physical
+fidelity (the ``feasible`` preset, its load-pressure-compensated servo), 600 kg, a batch of
+plants under held currents, and the one-cylinder test rig (examples/rig_boom.toml) in the
+compiled plant step; each against a bare ``mujoco.mj_step`` loop of the same model timed in
+the same process. Compare the ratios: the machine's load moves the absolute times.
 """
 
 from __future__ import annotations
@@ -38,18 +39,25 @@ def _bare(model, steps):
     return (time.perf_counter() - t0) / steps
 
 
-def closed_loop_cost(segments: int, steps: int) -> dict:
-    preset = load_preset("paper")
-    cfg = RunConfig(preset, "paper", segments, PayloadSchedule.constant(600.0),
+# the preset each fidelity is benchmarked with (the paper's preset carries 600 kg only without
+# pressure limits; the feasible one is the physical plant's)
+PRESETS = {"paper": "paper", "physical": "feasible"}
+
+
+def closed_loop_cost(segments: int, steps: int, fidelity: str = "paper") -> dict:
+    """The composite controller's closed loop at 600 kg (``PRESETS[fidelity]``) beside a bare
+    mj_step loop of the same model, ``steps`` steps each; ``path``: which loop ran."""
+    preset = load_preset(PRESETS[fidelity])
+    cfg = RunConfig(preset, fidelity, segments, PayloadSchedule.constant(600.0),
                     duration_s=steps * 1e-4)
     ctl = make_controller("composite", cfg)
     loop = ClosedLoop(cfg, ctl)
     bare = _bare(loop.plant.arm.model, steps)
     log = loop.run()
     closed = log["wall_time_s"] / log["steps"]
-    return {"segments": segments, "bare_us_per_step": 1e6 * bare,
-            "closed_loop_us_per_step": 1e6 * closed, "ratio": closed / bare,
-            "realtime_factor": 1e-4 / closed}
+    return {"segments": segments, "fidelity": fidelity, "path": loop.path,
+            "bare_us_per_step": 1e6 * bare, "closed_loop_us_per_step": 1e6 * closed,
+            "ratio": closed / bare, "realtime_factor": 1e-4 / closed}
 
 
 def batch_cost(batch: int = 8, segments: int = 10, steps: int = 2000) -> dict:
@@ -77,12 +85,39 @@ def rig_cost(path=RIG_FILE) -> dict:
 
 
 def run_bench(steps: int = 5000) -> dict:
-    closed_loop_cost(SEGMENTS[0], 200)  # compile (or load) the kernels before measuring
+    """Everything ``hdfrms bench`` reports: ``runs`` (paper fidelity) and ``physical_runs``
+    at each N of :data:`SEGMENTS`, ``batch``, ``rig``, and the paper run at N = 10 at the
+    top level."""
+    for fidelity in PRESETS:  # compile (or load) the kernels before measuring
+        closed_loop_cost(SEGMENTS[0], 200, fidelity)
     runs = [closed_loop_cost(n, steps) for n in SEGMENTS]
-    return {"runs": runs, "batch": batch_cost(steps=max(steps // 2, 500)),
-            "rig": rig_cost(),
+    physical = [closed_loop_cost(n, steps, "physical") for n in SEGMENTS]
+    return {"runs": runs, "physical_runs": physical,
+            "batch": batch_cost(steps=max(steps // 2, 500)), "rig": rig_cost(),
             **{k: runs[1][k] for k in ("bare_us_per_step", "closed_loop_us_per_step",
                                        "ratio", "segments", "realtime_factor")}}
+
+
+def report(steps: int = 5000, json_path=None) -> int:
+    """``hdfrms bench``: print :func:`run_bench` (and write it to ``json_path``)."""
+    from hdfrms_mj.outputs.files import write_json
+
+    result = run_bench(steps=steps)
+    for fidelity, rows in (("paper", result["runs"]), ("physical", result["physical_runs"])):
+        print(f"composite controller, 600 kg, {fidelity} fidelity "
+              f"(preset {PRESETS[fidelity]}):")
+        for row in rows:
+            print(f"  N = {row['segments']:>2}: bare mj_step {row['bare_us_per_step']:6.1f} us, "
+                  f"closed loop {row['closed_loop_us_per_step']:6.1f} us "
+                  f"(x{row['ratio']:.2f}, {row['path']}), "
+                  f"real-time factor {row['realtime_factor']:.2f}")
+    b = result["batch"]
+    print(f"batch of {b['batch']} (the plant's hydraulic step, held currents): bare "
+          f"{b['bare_us_per_step']:.1f} us, with hydraulics "
+          f"{b['closed_loop_us_per_step']:.1f} us per run-step (x{b['ratio']:.2f})")
+    if json_path:
+        write_json(json_path, result)
+    return 0
 
 
 def _agent_rate(env, num_envs: int, steps: int) -> float:
