@@ -192,7 +192,10 @@ def test_bench_measures_closed_loop_against_bare_stepping(tmp_path):
         assert key in data and key in data["batch"]
     for key, fidelity in (("runs", "paper"), ("physical_runs", "physical")):
         assert [r["segments"] for r in data[key]] == [5, 10, 20, 40]
-        assert all(r["ratio"] > 1 and r["fidelity"] == fidelity for r in data[key])
+        assert all(r["fidelity"] == fidelity for r in data[key])
+        # the loop does mj_step and more: slower than the bare step by one clock at least (a
+        # busy machine can hide it from one of them)
+        assert all(r["ratio"] > 1 or r["cpu_ratio"] > 1 for r in data[key])
         assert all(r["path"] == "fused" for r in data[key])  # both in the compiled loop
 
 

@@ -5,13 +5,16 @@ N = 5, 10, 20, 40 link-3 segments in paper fidelity (the ``paper`` preset) and i
 fidelity (the ``feasible`` preset, its load-pressure-compensated servo), 600 kg, a batch of
 plants under held currents, and the one-cylinder test rig (examples/rig_boom.toml) in the
 compiled plant step; each against a bare ``mujoco.mj_step`` loop of the same model timed in
-the same process. Compare the ratios: the machine's load moves the absolute times.
+the same process, the fastest of :data:`REPEATS` interleaved runs of each. Compare the ratios:
+the machine's load moves the absolute times.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import mujoco
@@ -26,17 +29,23 @@ from hdfrms_mj.tools import rig
 RIG_FILE = Path(__file__).resolve().parents[2] / "examples" / "rig_boom.toml"
 
 SEGMENTS = (5, 10, 20, 40)
+REPEATS = 3  # interleaved runs of the bare and the closed loop; the fastest of each counts
 
 
-def _bare(model, steps):
+def _bare_times(model, steps):
+    """(wall, CPU) seconds per bare mj_step of a copy of ``model``."""
     model = copy.deepcopy(model)
     data = mujoco.MjData(model)
     data.qpos[:3] = (1.0, 0.1, 0.2)
     mujoco.mj_step(model, data, 10)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(steps):
         mujoco.mj_step(model, data)
-    return (time.perf_counter() - t0) / steps
+    return (time.perf_counter() - t0) / steps, (time.process_time() - c0) / steps
+
+
+def _bare(model, steps):
+    return _bare_times(model, steps)[0]
 
 
 # the preset each fidelity is benchmarked with (the paper's preset carries 600 kg only without
@@ -44,20 +53,39 @@ def _bare(model, steps):
 PRESETS = {"paper": "paper", "physical": "feasible"}
 
 
-def closed_loop_cost(segments: int, steps: int, fidelity: str = "paper") -> dict:
+def closed_loop_cost(segments: int, steps: int, fidelity: str = "paper",
+                     repeats: int = REPEATS) -> dict:
     """The composite controller's closed loop at 600 kg (``PRESETS[fidelity]``) beside a bare
-    mj_step loop of the same model, ``steps`` steps each; ``path``: which loop ran."""
+    mj_step loop of the same model, ``steps`` steps each, the fastest of ``repeats``
+    interleaved runs of each (another process's load only ever adds time), in wall-clock
+    time (``ratio``: the loop as ``log["wall_time_s"]`` times it) and in this process's CPU
+    time (``cpu_ratio``, the steadier one on a shared machine: the CPU time of the run less
+    that of a run of one step, i.e. without the reset, the first LQR design and the log's
+    allocation, about 20 ms); ``path``: which loop ran."""
     preset = load_preset(PRESETS[fidelity])
     cfg = RunConfig(preset, fidelity, segments, PayloadSchedule.constant(600.0),
                     duration_s=steps * 1e-4)
     ctl = make_controller("composite", cfg)
     loop = ClosedLoop(cfg, ctl)
-    bare = _bare(loop.plant.arm.model, steps)
-    log = loop.run()
-    closed = log["wall_time_s"] / log["steps"]
+    one = replace(cfg, duration_s=1e-4)
+    one_step = ClosedLoop(one, make_controller("composite", one))
+    bare = closed = bare_cpu = closed_cpu = fixed_cpu = math.inf
+    for _ in range(repeats):
+        wall, cpu = _bare_times(loop.plant.arm.model, steps)
+        bare, bare_cpu = min(bare, wall), min(bare_cpu, cpu)
+        c0 = time.process_time()
+        one_step.run()
+        c1 = time.process_time()
+        log = loop.run()
+        fixed_cpu = min(fixed_cpu, c1 - c0)
+        closed_cpu = min(closed_cpu, time.process_time() - c1)
+        closed = min(closed, log["wall_time_s"] / log["steps"])
+    closed_cpu = (closed_cpu - fixed_cpu) / (log["steps"] - 1)
     return {"segments": segments, "fidelity": fidelity, "path": loop.path,
             "bare_us_per_step": 1e6 * bare, "closed_loop_us_per_step": 1e6 * closed,
-            "ratio": closed / bare, "realtime_factor": 1e-4 / closed}
+            "ratio": closed / bare, "realtime_factor": 1e-4 / closed,
+            "bare_cpu_us_per_step": 1e6 * bare_cpu,
+            "closed_loop_cpu_us_per_step": 1e6 * closed_cpu, "cpu_ratio": closed_cpu / bare_cpu}
 
 
 def batch_cost(batch: int = 8, segments: int = 10, steps: int = 2000) -> dict:
@@ -89,7 +117,7 @@ def run_bench(steps: int = 5000) -> dict:
     at each N of :data:`SEGMENTS`, ``batch``, ``rig``, and the paper run at N = 10 at the
     top level."""
     for fidelity in PRESETS:  # compile (or load) the kernels before measuring
-        closed_loop_cost(SEGMENTS[0], 200, fidelity)
+        closed_loop_cost(SEGMENTS[0], 200, fidelity, repeats=1)
     runs = [closed_loop_cost(n, steps) for n in SEGMENTS]
     physical = [closed_loop_cost(n, steps, "physical") for n in SEGMENTS]
     return {"runs": runs, "physical_runs": physical,
@@ -109,7 +137,7 @@ def report(steps: int = 5000, json_path=None) -> int:
         for row in rows:
             print(f"  N = {row['segments']:>2}: bare mj_step {row['bare_us_per_step']:6.1f} us, "
                   f"closed loop {row['closed_loop_us_per_step']:6.1f} us "
-                  f"(x{row['ratio']:.2f}, {row['path']}), "
+                  f"(x{row['ratio']:.2f}; CPU time x{row['cpu_ratio']:.2f}; {row['path']}), "
                   f"real-time factor {row['realtime_factor']:.2f}")
     b = result["batch"]
     print(f"batch of {b['batch']} (the plant's hydraulic step, held currents): bare "
