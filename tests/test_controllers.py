@@ -215,6 +215,25 @@ def test_fused_fast_path_gives_the_same_log_as_the_general_path(fidelity, preset
     assert np.ptp(logs[0]["payload"]) == 400.0  # the step happened inside the run
 
 
+def test_a_log_series_the_fused_loop_does_not_write_sends_the_run_to_the_general_path(
+        monkeypatch):
+    """The fused loop runs only where it writes every series of the log (a series added to
+    the schema and the general path alone must not come back as zeros)."""
+    from hdfrms_mj.params import load_preset
+    from hdfrms_mj.runs import fast_step
+
+    cfg = RunConfig(load_preset("feasible"), "physical", 10, PayloadSchedule.constant(0.0),
+                    duration_s=0.002)
+    keys = fast_step.LOG_KEYS
+    paths = []
+    for written in (keys, tuple(k for k in keys if k != "pressure_limited")):
+        monkeypatch.setattr(fast_step, "LOG_KEYS", written)
+        loop = ClosedLoop(cfg, make_controller("composite", cfg))
+        loop.run()
+        paths.append(loop.path)
+    assert paths == ["fused", "general"]
+
+
 def _measurements(n, segments=10, seed=4):
     from controllers.measurement import Measurement
 

@@ -34,6 +34,7 @@ from hdfrms_mj.runs.metrics import link3_tip_deflection
 from hdfrms_mj.trajectory import PAPER_SINUSOID
 
 LOG_EVERY = 10  # steps: a log row every 1 ms
+AFTER_LOOP_KEYS = ("theta_ref", "tip_deflection")  # series computed from the logged rows
 
 
 @njit(cache=True)
@@ -201,9 +202,9 @@ class ClosedLoop:
             log.update(ctl.extra_log(n_log))
         fused = (cfg.fused and callable(getattr(ctl, "compiled", None))
                  and cfg.sensor_noise == 0 and plant.batch == 1 and cfg.plant == "mujoco")
-        # the plant's compiled step calls MuJoCo's C mj_step (plant.mjstep); without it, the
-        # general path
-        fused = fused and plant.steppers[0].fused
+        # the plant's compiled step calls MuJoCo's C mj_step (plant.mjstep), and the fused
+        # loop writes every series of the log; else the general path
+        fused = fused and plant.steppers[0].fused and self._fused_logs_all(cfg.fidelity)
         started = time.perf_counter()
         row = 0
         try:
@@ -225,6 +226,13 @@ class ClosedLoop:
         log["wall_time_s"] = wall
         log["steps"] = steps
         return log
+
+    @staticmethod
+    def _fused_logs_all(fidelity: str) -> bool:
+        """Whether the fused loop writes every per-row series of a ``fidelity`` run's log."""
+        from hdfrms_mj.runs.fast_step import LOG_KEYS
+
+        return set(run_log_schema.series_keys(fidelity)) <= {*LOG_KEYS, *AFTER_LOOP_KEYS}
 
     def _after_loop(self, log) -> None:
         """The series computed from the logged rows, after the timed loop: theta_ref
@@ -294,10 +302,9 @@ class ClosedLoop:
                    stepper.views.pressure[0])
         unc_args = (*self._fused_draws(steps), self._c_nominal, offset, data.qfrc_applied,
                     plant.arm.joint_dof)
-        logs = (log["t"], log["theta"], log["q"], log["load_pressure"], log["current"],
-                log["current_parts"], log["critic_weights"], log["payload"], log["qpos"],
-                log.get("chamber_pressure", np.zeros((0, 3, 2))),
-                log.get("pressure_limited", np.zeros((0, 3), np.bool_)))
+        absent = {"chamber_pressure": np.zeros((0, 3, 2)),  # paper fidelity: not written
+                  "pressure_limited": np.zeros((0, 3), np.bool_)}
+        logs = tuple(log[k] if k in log else absent[k] for k in fast_step.LOG_KEYS)
         every = ctl.schedule_every
         # steps between hand-backs: the rescheduling period, so that every redesign falls on
         # a hand-back whatever schedule_every is (500 steps where vibration control is off)

@@ -25,6 +25,11 @@ from hdfrms_mj.plant import compiled
 from hdfrms_mj.runs.closed_loop import uncertainty_terms
 
 DONE = -1  # run_steps reached the last step (after its log row)
+# the log's per-row series run_steps writes, in the order of its ``logs`` (the last two in
+# physical fidelity only); a run whose log has another (but the controller's own, its
+# extra_log, and those computed after the loop) takes the general path
+LOG_KEYS = ("t", "theta", "q", "load_pressure", "current", "current_parts", "critic_weights",
+            "payload", "qpos", "chamber_pressure", "pressure_limited")
 
 
 @njit(cache=True)
@@ -109,11 +114,11 @@ def run_steps(n0, n1, last, dt, plant, sensors, ctl_step, ctl_state, ctl_out, un
     on their own (a tuple of arrays only is typed by numba's C fast path); ``ctl_out``: views
     of its (parts, modal estimate, critic weights) for the log; ``unc``: (scale, draw_row,
     draws, C~, offset, qfrc_applied, joint_dof), draws precomputed with ``draw_row[n]`` >= 0
-    where one is due; ``logs``: the log's arrays, the last two (chamber pressures, relief
-    flags) written in physical fidelity only. Per step: the draw, :func:`pre`, the log row
-    every ``log_every`` steps, the plant step. Returns (next step, next log row, code): code
-    0 ran through, :data:`DONE` reached step ``last`` (after its log row), else the plant
-    step's status (its step is the returned one minus 1).
+    where one is due; ``logs``: the log's arrays of :data:`LOG_KEYS`, the last two (chamber
+    pressures, relief flags) written in physical fidelity only. Per step: the draw,
+    :func:`pre`, the log row every ``log_every`` steps, the plant step. Returns (next step,
+    next log row, code): code 0 ran through, :data:`DONE` reached step ``last`` (after its
+    log row), else the plant step's status (its step is the returned one minus 1).
     """
     psi = np.zeros(3)
     force = np.zeros(3)
