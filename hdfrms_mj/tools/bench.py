@@ -29,7 +29,7 @@ from hdfrms_mj.tools import rig
 RIG_FILE = Path(__file__).resolve().parents[2] / "examples" / "rig_boom.toml"
 
 SEGMENTS = (5, 10, 20, 40)
-REPEATS = 3  # interleaved runs of the bare and the closed loop; the fastest of each counts
+REPEATS = 5  # interleaved runs of the bare and the closed loop; the fastest of each counts
 
 
 def _bare_times(model, steps):
