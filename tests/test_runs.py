@@ -190,15 +190,23 @@ def test_bench_measures_closed_loop_against_bare_stepping(tmp_path):
     for key in ("bare_us_per_step", "closed_loop_us_per_step", "ratio", "segments",
                 "realtime_factor"):
         assert key in data and key in data["batch"]
-    for key, fidelity in (("runs", "paper"), ("physical_runs", "physical")):
-        assert [r["segments"] for r in data[key]] == [5, 10, 20, 40]
-        assert all(r["fidelity"] == fidelity and r["ratio"] > 0 and r["cpu_ratio"] > 0
-                   for r in data[key])
-        # at N = 10 the controller, the hydraulics and the redesigns are about as costly as
-        # mj_step itself: the loop is slower than the bare step by one clock at least (at
-        # N = 40 they are a small part, and the machine's load has given ratios below 1)
-        assert data[key][1]["ratio"] > 1 or data[key][1]["cpu_ratio"] > 1
-        assert all(r["path"] == "fused" for r in data[key])  # both in the compiled loop
+    assert [r["segments"] for r in data["runs"]] == [5, 10, 20, 40]
+    for r in data["runs"]:
+        assert r["ratio"] == pytest.approx(r["closed_loop_us_per_step"] / r["bare_us_per_step"])
+        assert r["realtime_factor"] == pytest.approx(100.0 / r["closed_loop_us_per_step"])
+    # the closed loop does a bare step's work and more; at N = 5 the controller and plugin
+    # cost about as much as the step itself (x2.2), a margin that survives the noise of a
+    # loaded machine over 1000 steps (at N = 40 the ratio is about 1.2, which does not)
+    assert data["runs"][0]["ratio"] > 1
+    # the physical fidelity's loop beside it, in the fused loop too, in wall and CPU time
+    assert [r["segments"] for r in data["physical_runs"]] == [5, 10, 20, 40]
+    for key in ("runs", "physical_runs"):
+        for r in data[key]:
+            assert r["fidelity"] == ("paper" if key == "runs" else "physical")
+            assert r["path"] == "fused"
+            assert r["cpu_ratio"] == pytest.approx(r["closed_loop_cpu_us_per_step"]
+                                                   / r["bare_cpu_us_per_step"])
+    assert data["physical_runs"][0]["ratio"] > 1
 
 
 @pytest.mark.slow
