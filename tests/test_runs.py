@@ -200,6 +200,15 @@ def test_bench_measures_closed_loop_against_bare_stepping(tmp_path):
     # cost about as much as the step itself (x2.2), a margin that survives the noise of a
     # loaded machine over 1000 steps (at N = 40 the ratio is about 1.2, which does not)
     assert data["runs"][0]["ratio"] > 1
+    # the physical fidelity's loop beside it, in the fused loop too, in wall and CPU time
+    assert [r["segments"] for r in data["physical_runs"]] == [5, 10, 20, 40]
+    for key in ("runs", "physical_runs"):
+        for r in data[key]:
+            assert r["fidelity"] == ("paper" if key == "runs" else "physical")
+            assert r["path"] == "fused"
+            assert r["cpu_ratio"] == pytest.approx(r["closed_loop_cpu_us_per_step"]
+                                                   / r["bare_cpu_us_per_step"])
+    assert data["physical_runs"][0]["ratio"] > 1
 
 
 @pytest.mark.slow
