@@ -6,6 +6,7 @@ import numpy as np
 
 from hdfrms_mj.params import load_preset
 from hdfrms_mj.runs.closed_loop import ClosedLoop, RunConfig, Uncertainty, make_controller
+from hdfrms_mj.runs.learning import learning_run_metrics
 from hdfrms_mj.runs.metrics import run_metrics
 from hdfrms_mj.runs.scenarios import Scenario
 
@@ -40,6 +41,9 @@ def run_scenario(s: Scenario, controller: str | None = None, progress=None,
         "dt_s": s.dt_s, "steps": int(log["steps"]), "wall_time_s": float(log["wall_time_s"]),
         **run_metrics(log),
     }
+    learned = learning_run_metrics(ctl, log)
+    if learned is not None:  # the critic learns online (controllers/critic_learning.py)
+        metrics["critic_learning"] = learned
     return log, metrics
 
 

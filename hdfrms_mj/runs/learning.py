@@ -77,6 +77,19 @@ def run_metrics(log: dict, optimum, units) -> dict:
             "final_weights": w[-1].tolist(), "end_s": float(t[-1])}
 
 
+def learning_run_metrics(ctl, log) -> dict | None:
+    """The study's numbers of one run of controller ``ctl`` (its log), or None where the
+    controller has no learning critic: ``metrics.json``'s ``critic_learning`` entry, which a
+    sweep over critic starts reads (``hdfrms_mj/sweeps/critic-starts.toml``)."""
+    learning = getattr(getattr(ctl, "state", None), "learning", None)
+    if learning is None or not learning.design.active or "critic_weights" not in log:
+        return None
+    from controllers.adp import optimal_weights
+
+    units = learning_units(ctl.critic.directions, ctl.velocity_source)
+    return run_metrics(log, optimal_weights(ctl.critic), units)
+
+
 def learning_study(scenario="adp-learning", *, payload_kg=None, duration_s=None,
                    variants=VARIANTS, progress=None) -> dict:
     """{"metrics": {variant: numbers or {"diverged": ...}}, "logs": {variant: log},

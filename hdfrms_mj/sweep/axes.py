@@ -10,7 +10,9 @@ included). Every problem raises :class:`HdfrmsError` with one line naming the ax
 Named axes (units in the name): ``scenario``, ``payload_kg`` (a constant payload, kg),
 ``uncertainty_scale`` (the factor k on the paper's section 5.2 terms psi and F; 0 switches
 them off), ``seed``, ``controller``, ``fidelity``, ``preset``, ``segments`` (link-3 segments
-N), ``critic_start`` (the factor on the critic's initial weights w0, paper eq. 57's start).
+N), ``critic_start`` (the factor on the critic's initial weights w0, paper eq. 57's start),
+``critic_init`` (the learning critic's start, as ``hdfrms run --critic-init``: optimal,
+paper, zero, scaled:K or random:SEED; the scenario's [critic] table gives the rest).
 Any scalar preset parameter is an axis by its TOML path, ``table.key``
 (``fluid.bulk_modulus_pa``), checked by :mod:`hdfrms_mj.sweep.presets`.
 """
@@ -59,6 +61,18 @@ def _choice(known: tuple):
     return check
 
 
+def _critic_init(where: str, value) -> str:
+    from controllers.critic_start import critic_start
+
+    if not isinstance(value, str):
+        raise HdfrmsError(f"{where}: value {value!r} must be a critic start (a string)")
+    try:
+        critic_start(value, np.ones(8))
+    except HdfrmsError as exc:
+        raise HdfrmsError(f"{where}: {exc}") from None
+    return value
+
+
 def _text(where: str, value) -> str:
     if not isinstance(value, str) or not value:
         raise HdfrmsError(f"{where}: value {value!r} must be a name or a path (a string)")
@@ -77,6 +91,7 @@ NAMED_AXES = {
     "preset": ("text", _text),
     "segments": ("int", lambda w, v: _integer(w, v, 1)),
     "critic_start": ("float", lambda w, v: _number(w, v, 0.0, strict=True)),
+    "critic_init": ("text", _critic_init),
 }
 
 

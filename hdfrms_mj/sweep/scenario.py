@@ -29,7 +29,7 @@ class RunSpec:
     values: dict  # axis name -> value, as in the sweep file
     repeat: int
     scenario: Scenario  # every override applied; preset: a shipped name or a label
-    options: dict  # controller options (critic_start -> w0)
+    options: dict  # controller options (critic_start -> w0, critic_init)
     preset_label: str  # the preset and its swept parameters, for the tables
     preset_toml: str  # the preset as TOML text when it must travel ("" for a shipped one)
 
@@ -54,7 +54,14 @@ def _base(name: str) -> Scenario:
 
 
 def _critic_options(values: dict, controller: str) -> dict:
-    """critic_start k: the critic starts at k times its default weights w0."""
+    """critic_start k: the critic starts at k times its default weights w0; critic_init:
+    the learning critic's start (the scenario's [critic] table gives the other options)."""
+    if "critic_init" in values:
+        if "critic_start" in values:
+            raise HdfrmsError("critic_init and critic_start are two critic starts: sweep one")
+        if controller != "composite":
+            raise HdfrmsError("critic_init needs the composite controller (its ADP critic)")
+        return {"critic_init": values["critic_init"]}
     if "critic_start" not in values:
         return {}
     if controller == "pid":
