@@ -68,7 +68,10 @@ from hdfrms_mj.plant.geometry import length_and_arm
 
 LAW_GRADIENT, LAW_LS = 0, 1
 LAWS = {"gradient": LAW_GRADIENT, "ls": LAW_LS}
-PROBE_FREQUENCIES = np.array([1.7, 3.1, 5.3, 8.9, 13.7])  # rad/s
+# rad/s: below 2/3 of link 3's first bending mode at the heaviest payload (600 kg, theta3
+# held: 2.32 Hz = 14.6 rad/s; 7.8 Hz at 0 kg): the critic learns the rigid slow subsystem,
+# and a line at the mode (13.7 rad/s, tried) rang the loaded link after the probe ended
+PROBE_FREQUENCIES = np.array([1.7, 3.1, 5.3, 8.9])
 DEFAULT_RATE = {"gradient": 0.02, "ls": 1.0}  # the paper's alpha; the step toward w_LS
 
 

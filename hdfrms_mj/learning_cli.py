@@ -14,6 +14,8 @@ def add_learning_parser(sub) -> None:
                        "tracking, learning vs frozen vs optimal start vs the gradient law")
     p.add_argument("scenario", nargs="?", default="adp-learning", help="default adp-learning")
     p.add_argument("--payload", type=payload_kg, help="constant payload (kg)")
+    p.add_argument("--fidelity", choices=("paper", "physical"), help="hydraulic fidelity")
+    p.add_argument("--preset", help="shipped preset name (paper, feasible) or a TOML path")
     p.add_argument("--duration", type=positive, help="simulated seconds")
     p.add_argument("--starts", help="instead: these critic starts only, e.g. "
                    "random:0..9,zero,scaled:-1 (starts.json)")
@@ -25,12 +27,13 @@ def cmd_learning(args) -> int:
     """The critic's learning study (or, with --starts, the convergence of several starts)."""
     from hdfrms_mj import api
 
+    scenario = api.configure(args.scenario, fidelity=args.fidelity, preset=args.preset)
     if args.starts:
         from hdfrms_mj.outputs.files import output_folder, write_json
         from hdfrms_mj.runs.learning import parse_starts, start_sweep
 
         starts = parse_starts(args.starts)
-        found = start_sweep(args.scenario, starts, payload_kg=args.payload,
+        found = start_sweep(scenario, starts, payload_kg=args.payload,
                             duration_s=args.duration)
         with output_folder(args.out, ["starts.json"]) as out:
             write_json(out / "starts.json", found)
@@ -39,7 +42,7 @@ def cmd_learning(args) -> int:
                   f"{m['weight_error_end']:.2e}, drift {m['weight_error_drift_last_5s']:.1e}"
                   f"{'' if m['converged'] else ' (not converged)'}")
         return 0
-    study = api.learning_study(args.scenario, payload_kg=args.payload,
+    study = api.learning_study(scenario, payload_kg=args.payload,
                                duration_s=args.duration, out_dir=args.out)
     print(json.dumps(study["metrics"], indent=1))
     return 0

@@ -18,7 +18,7 @@ from controllers.critic_start import critic_start
 from hdfrms_mj import api
 from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.params import load_preset
-from hdfrms_mj.runs.learning import parse_starts, run_metrics, start_sweep
+from hdfrms_mj.runs.learning import learning_study, run_metrics, start_sweep
 from hdfrms_mj.runs.scenarios import load_scenario
 
 UNITS = np.array([0, 0, 1, 1, 1, 1, 1, 1], bool)  # joint 1 (velocity source) does not learn
@@ -116,7 +116,10 @@ def test_scenario_critic_table(tmp_path):
 
 @pytest.fixture(scope="module")
 def study():
-    return api.learning_study("adp-learning", duration_s=40.0)
+    """The study's runs but the gradient law's (which docs/controller.md reports: on this
+    scenario it is the frozen run to 2e-5)."""
+    return learning_study("adp-learning", duration_s=40.0,
+                          variants=("learning", "frozen", "optimal"))
 
 
 @pytest.mark.slow
@@ -133,7 +136,6 @@ def test_adp_learning_converges(study):
     rms_o = np.array(optimal["tracking_rms_last_5s_rad"])[1:]
     assert np.all(2 * rms_l < rms_f)
     assert np.all(rms_l < 1.2 * rms_o)
-    assert "gradient" in m  # reported beside, whatever it gives
 
 
 @pytest.mark.slow
@@ -154,18 +156,48 @@ def test_a_start_it_cannot_recover_from_is_reported():
 
 
 @pytest.mark.slow
-def test_ten_random_starts_converge():
-    """random:0..9 (each weight within +-50 % of w*), 30 s: below 0.1 at the end, drifting
-    less than 1 % over the last 5 s (docs/controller.md has the 40 s numbers)."""
-    found = start_sweep("adp-learning", parse_starts("random:0..9"), duration_s=30.0)
-    for start, m in found.items():
-        assert "diverged" not in m, start
+def test_ten_random_starts_converge(tmp_path):
+    """random:0..9 (each weight within +-50 % of w*) through the sweep engine (the shipped
+    study critic-starts, 2 Ray workers), 30 s: below 0.1 at the end, drifting less than 1 %
+    over the last 5 s (docs/controller.md has the 40 s numbers)."""
+    pytest.importorskip("ray")
+    from hdfrms_mj.cli import main
+    from hdfrms_mj.sweep.store import load_rows
+
+    text = resources.files("hdfrms_mj.sweeps").joinpath("critic-starts.toml").read_text()
+    path = tmp_path / "starts.toml"
+    path.write_text(text.replace("scenario_seed = true", "scenario_seed = true\nduration_s = 30.0"))
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "2"]) == 0
+    rows = load_rows(tmp_path / "out", 10)
+    assert [r["values"]["critic_init"] for r in rows] == [f"random:{k}" for k in range(10)]
+    for row in rows:
+        start = row["values"]["critic_init"]
+        assert row["status"] == "ok", (start, row["message"])
+        m = row["metrics"]["critic_learning"]
+        assert 0.1 < m["weight_error_start"] < 0.5, start
         assert m["weight_error_end"] < 0.1 and m["weight_error_drift_last_5s"] < 0.01, start
+        assert m["converged"], start
 
 
-def test_feasible_preset_has_nothing_to_learn():
-    """In the feasible preset every joint runs as a velocity source (H12c): no critic unit
-    learns, the weights stay at their start, and the study says so."""
+def test_sweep_axis_critic_init():
+    """critic_init as a sweep axis: checked before anything runs, the composite only."""
+    from hdfrms_mj.sweep.spec import sweep_from_dict
+
+    runs = sweep_from_dict({"sweep": {"scenario": "adp-learning"},
+                            "axes": {"critic_init": ["random:4", "scaled:0.5"]}}).runs()
+    assert [r.options for r in runs] == [{"critic_init": "random:4"},
+                                         {"critic_init": "scaled:0.5"}]
+    for axes, match in (({"critic_init": ["best"]}, "critic_init 'best' must be"),
+                        ({"controller": ["asmc"], "critic_init": ["zero"]}, "composite"),
+                        ({"critic_init": ["zero"], "critic_start": [0.5]}, "sweep one")):
+        with pytest.raises(HdfrmsError, match=match):
+            sweep_from_dict({"sweep": {"scenario": "adp-learning"}, "axes": axes})
+
+
+def test_feasible_preset_has_nothing_to_learn_in_paper_fidelity():
+    """In paper fidelity with the feasible preset every joint runs as a velocity source
+    (H12c): no critic unit learns. In physical fidelity the physical servo force-controls
+    joints 2 and 3, whose units learn (tests/test_critic_learning_bounds.py)."""
     from hdfrms_mj.runs.closed_loop import make_controller
     from hdfrms_mj.runs.execute import run_config
     from hdfrms_mj.runs.learning import learning_units
@@ -173,3 +205,6 @@ def test_feasible_preset_has_nothing_to_learn():
     ctl = make_controller("composite", run_config(api.configure("adp-learning",
                                                                 preset="feasible")))
     assert not learning_units(ctl.critic.directions, ctl.velocity_source).any()
+    ctl = make_controller("composite", run_config(api.configure(
+        "adp-learning", preset="feasible", fidelity="physical")))
+    assert learning_units(ctl.critic.directions, ctl.velocity_source).tolist() == UNITS.tolist()
