@@ -3,7 +3,7 @@
 600 kg: one module fixture runs adp-learning's study with a constant 600 kg payload once (40 s
 each where they last, the fused loop): learning from 0.2 w*, the same start frozen, and the
 optimal start (learning and probe). The frozen poor start cannot carry 600 kg: it diverges at
-12.7 s (joint 3 errs by 0.2 rad RMS before), so the comparisons against it take its last 5 s
+12.45 s (joint 3 errs by 0.19 rad RMS before), so the comparisons against it take its last 5 s
 before the divergence. Physical fidelity (feasible preset, the physical servo, joints 2 and 3
 force-controlled): learning against frozen, 30 s. Numbers: docs/controller.md, "The critic
 learning online".
