@@ -21,6 +21,8 @@ from hdfrms_mj.params import load_preset
 from hdfrms_mj.runs.learning import learning_study, run_metrics, start_sweep
 from hdfrms_mj.runs.scenarios import load_scenario
 
+pytestmark = pytest.mark.xdist_group("critic_learning")  # module fixtures once
+
 UNITS = np.array([0, 0, 1, 1, 1, 1, 1, 1], bool)  # joint 1 (velocity source) does not learn
 
 

@@ -15,7 +15,7 @@ import pytest
 from hdfrms_mj import api
 from hdfrms_mj.runs.learning import learning_study, run_metrics
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("critic_learning_bounds")]
 UNITS = np.array([0, 0, 1, 1, 1, 1, 1, 1], bool)  # joint 1 (velocity source) does not learn
 
 

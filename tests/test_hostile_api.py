@@ -12,6 +12,8 @@ import pytest
 from hdfrms_mj import inputs
 from hdfrms_mj.errors import HdfrmsError
 
+pytestmark = pytest.mark.xdist_group("hostile_api")  # module fixtures once
+
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):

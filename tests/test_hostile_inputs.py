@@ -19,6 +19,8 @@ import pytest
 
 from hdfrms_mj.cli import main
 
+pytestmark = pytest.mark.xdist_group("hostile_inputs")  # module fixtures once
+
 REPO = Path(__file__).resolve().parents[1]
 LONG = "x" * 5000
 OK_SCENARIO = (REPO / "hdfrms_mj" / "scenarios" / "nominal-0kg.toml").read_text()

@@ -15,6 +15,8 @@ from hdfrms_mj.plant.geometry import cylinder_length, moment_arm
 from hdfrms_mj.plant.model import build
 from hdfrms_mj.plant.plant import Plant
 
+pytestmark = pytest.mark.xdist_group("hydraulics")  # module fixtures once
+
 H = 1e-4
 
 

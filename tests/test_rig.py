@@ -13,6 +13,8 @@ from hdfrms_mj.errors import DivergenceError
 from hdfrms_mj.plant import mjstep
 from hdfrms_mj.tools import bench, rig
 
+pytestmark = pytest.mark.xdist_group("rig")  # module fixtures once
+
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "rig_boom.toml"
 TEXT = EXAMPLE.read_text()
 

@@ -13,6 +13,8 @@ from hdfrms_mj.plant.model import build
 from hdfrms_mj.runs import run_log_schema as schema
 from hdfrms_mj.runs.metrics import link3_tip_deflection
 
+pytestmark = pytest.mark.xdist_group("run_log_schema")  # module fixtures once
+
 
 def _tip_in_root_frame(arm, data):
     """The MuJoCo tip site's position in link 3's body frame (its root section)."""

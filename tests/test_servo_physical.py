@@ -10,6 +10,8 @@ from hdfrms_mj.plant import hydraulics_physical
 from hdfrms_mj.plant.actuators import ActuatorSet
 from hdfrms_mj.plant.geometry import length_and_arm
 
+pytestmark = pytest.mark.xdist_group("servo_physical")  # module fixtures once
+
 
 @pytest.fixture(scope="module")
 def feasible():

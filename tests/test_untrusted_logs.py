@@ -19,6 +19,8 @@ import pytest
 from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.outputs.run_log import load_run_log
 
+pytestmark = pytest.mark.xdist_group("untrusted_logs")  # module fixtures once
+
 HDFRMS = [sys.executable, "-m", "hdfrms_mj.cli"]
 
 

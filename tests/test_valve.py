@@ -11,6 +11,8 @@ from hdfrms_mj.plant import hydraulics_physical
 from hdfrms_mj.plant.actuators import ActuatorSet
 from hdfrms_mj.plant.plant import Plant
 
+pytestmark = pytest.mark.xdist_group("valve")  # module fixtures once
+
 H = 1e-4
 
 

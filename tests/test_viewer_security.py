@@ -23,6 +23,8 @@ import pytest
 
 from hdfrms_mj.viewer.guard import Guard
 
+pytestmark = pytest.mark.xdist_group("viewer_security")  # module fixtures once
+
 HDFRMS = [sys.executable, "-m", "hdfrms_mj.cli"]
 WS_KEY = "dGhlIHNhbXBsZSBub25jZQ=="
 
