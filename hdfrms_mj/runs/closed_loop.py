@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
+from threadpoolctl import threadpool_limits
 
 from controllers.measurement import Measurement, SinusoidReference
 from hdfrms_mj.design.decomposition import hydraulic_coefficients
@@ -216,10 +217,15 @@ class ClosedLoop:
         row = 0
         try:
             self.path = "fused" if fused else "general"  # which loop ran (tests read it)
-            if fused:
-                row = self._run_fused(log, steps, progress)
-            else:
-                row = self._run_general(log, steps, progress)
+            # one BLAS thread: the designs (16 x 16 Riccati solves every 50 ms) are far too
+            # small for threads, whose spinning workers take a core from the simulation
+            # (2.2-4.2x a bare mj_step at N = 10 with OpenBLAS's default pool, 1.9-2.4x with
+            # one thread); the same bits either way
+            with threadpool_limits(limits=1, user_api="blas"):
+                if fused:
+                    row = self._run_fused(log, steps, progress)
+                else:
+                    row = self._run_general(log, steps, progress)
         except DivergenceError as exc:
             row = getattr(exc, "row", row)
             err = DivergenceError(f"{exc} (controller {getattr(ctl, 'name', '?')})")
