@@ -41,6 +41,23 @@ def test_check_env_passes_without_warnings(env_id, obs_type):
     env.close()
 
 
+def test_track_measurements_pass_check_env_with_finite_bounds():
+    """``measurements=True`` adds chamber pressures (between cavitation and relief) and the
+    hinge angles and rates (stated bounds) to the track tasks; check_env stays clean."""
+    env = gymnasium.make("hdfrms/Track-v0", obs_type="dict",
+                         task_kwargs={"measurements": True})
+    assert env.unwrapped.keys[-3:] == ("chamber_pressures", "hinge_angles", "hinge_rates")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=True)
+    assert [str(w.message) for w in caught] == []
+    box = env.observation_space["chamber_pressures"]
+    assert np.all(box.low == 0.0) and np.allclose(box.high, 28.0 / 25.0)  # tank, relief
+    obs, _ = env.reset(seed=1)
+    assert env.observation_space.contains(obs) and obs["hinge_angles"].shape == (8,)
+    env.close()
+
+
 def test_make_steps_renders_and_clips_to_physical_bounds():
     env = gymnasium.make("hdfrms/Track-v0", render_mode="rgb_array", width=160, height=120)
     obs, _ = env.reset(seed=0)
@@ -113,10 +130,9 @@ def test_seeded_trajectory_is_the_same_across_processes():
     assert hashlib.sha256(np.concatenate(rows).tobytes()).hexdigest() == a[1]
 
 
-def _single_runs(k, actions, task_kwargs, seed):
+def _single_runs(k, actions, task_kwargs, seed, env_id="hdfrms/Track-v0"):
     """K single environments under Gymnasium 1.x's NEXT_STEP autoreset, by hand."""
-    envs = [gymnasium.make("hdfrms/Track-v0", task_kwargs=task_kwargs).unwrapped
-            for _ in range(k)]
+    envs = [gymnasium.make(env_id, task_kwargs=task_kwargs).unwrapped for _ in range(k)]
     rows = [np.array([env.reset(seed=seed + i)[0] for i, env in enumerate(envs)])]
     done = [False] * k
     for action in actions:
@@ -161,6 +177,44 @@ def test_make_vec_steps_bitwise_like_single_envs_with_next_step_autoreset(worker
     assert sum(int(r[:, 1].sum()) for r in expected[3::3]) == 2 * k  # two truncations each
     for a, b in zip(expected, got, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("env_id", IDS[1:])
+def test_batch_stepper_steps_every_task_bitwise_like_single_envs(env_id):
+    """The vector's batch stepper in this process (workers=0) on the other tasks: their
+    observations and rewards through the task's own methods, track_payload_change through
+    the Physics' own step (its schedule is not constant), reach and suppress_vibration
+    through the compiled substeps; 3 environments, an autoreset inside the run."""
+    k, short = 3, {"time_limit": 0.01}
+    actions = np.random.default_rng(6).uniform(-1, 1, (14, k, 3))
+    envs = gymnasium.make_vec(env_id, num_envs=k, task_kwargs=short, workers=0)
+    expected = _single_runs(k, actions, short, seed=3, env_id=env_id)
+    for a, b in zip(expected, _vector_runs(envs, actions, seed=3), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.slow
+def test_batch_stepper_takes_a_physics_error_as_the_single_env_does():
+    """A plant that diverges (paper fidelity, which has no pressure limit, on the feasible
+    preset under full valve openings: cylinder 2's load pressure passes 1e4 MPa at 0.73 s):
+    every row up to the failing step is the single env's, that one with reward 0 and
+    terminated, and the next step resets it."""
+    kwargs = {"time_limit": 1.0, "fidelity": "paper"}
+    single = gymnasium.make("hdfrms/Reach-v0", task_kwargs=kwargs).unwrapped
+    envs = gymnasium.make_vec("hdfrms/Reach-v0", num_envs=1, task_kwargs=kwargs, workers=0)
+    a, b = single.reset(seed=0)[0], envs.reset(seed=0)[0][0]
+    np.testing.assert_array_equal(a, b)
+    action = np.array([1.0, -1.0, 1.0])
+    for _ in range(1000):
+        one = single.step(action)
+        vec = envs.step(action[None])
+        np.testing.assert_array_equal(one[0], vec[0][0])
+        assert (one[1], one[2], one[3]) == (vec[1][0], vec[2][0], vec[3][0])
+        if one[2]:
+            break
+    assert one[2] and one[1] == 0.0 and "physics_error" in one[4]
+    obs = envs.step(action[None])[0][0]
+    np.testing.assert_array_equal(obs, single.reset()[0])
 
 
 @pytest.mark.parametrize("mode", ["sync", "async"])

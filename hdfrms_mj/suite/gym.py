@@ -24,12 +24,15 @@ from dm_control.rl import control
 from gymnasium import spaces
 
 from hdfrms_mj.suite import load
+from hdfrms_mj.suite.batch import task_time_limit
 from hdfrms_mj.trajectory import PAPER_SINUSOID
 
 JOINT_ANGLE_MAX = math.pi  # rad: the cylinders' strokes keep every joint well inside
 JOINT_RATE_MAX = 30.0  # rad/s: stated maximum (random actions into the end stops reach 18)
 MODAL_DEFLECTION_MAX = 100.0  # cm of tip deflection per mode
 MODAL_RATE_MAX = 1.0e4  # cm/s
+HINGE_ANGLE_MAX = 0.5  # rad: stated (random episodes: below 0.03)
+HINGE_RATE_MAX = 1.0e3  # rad/s: stated
 
 
 def _reference_bounds() -> tuple[np.ndarray, np.ndarray]:
@@ -53,13 +56,18 @@ def observation_bounds(physics, keys) -> dict[str, tuple[np.ndarray, np.ndarray]
     p_max = (ph.relief_pressure_pa - ph.cavitation_pressure_pa) / preset.fluid.supply_pa
     reach = 2.0 * (mech.link1_length_m + mech.link2_length_m + mech.link3_length_m)
     ones = np.ones(3)
+    hinges = np.ones(physics.hinge_angles().size)
+    chamber = (ph.cavitation_pressure_pa / preset.fluid.supply_pa * np.ones(6),
+               ph.relief_pressure_pa / preset.fluid.supply_pa * np.ones(6))
     table = {"joint_angles": (-JOINT_ANGLE_MAX * ones, JOINT_ANGLE_MAX * ones),
              "joint_rates": (-JOINT_RATE_MAX * ones, JOINT_RATE_MAX * ones),
              "load_pressures": (-p_max * ones, p_max * ones),
              "modal": (np.array([-MODAL_DEFLECTION_MAX] * 2 + [-MODAL_RATE_MAX] * 2),
                        np.array([MODAL_DEFLECTION_MAX] * 2 + [MODAL_RATE_MAX] * 2)),
              "reference": _reference_bounds(),
-             "target_offset": (-reach * ones, reach * ones)}
+             "target_offset": (-reach * ones, reach * ones), "chamber_pressures": chamber,
+             "hinge_angles": (-HINGE_ANGLE_MAX * hinges, HINGE_ANGLE_MAX * hinges),
+             "hinge_rates": (-HINGE_RATE_MAX * hinges, HINGE_RATE_MAX * hinges)}
     return {key: table[key] for key in keys}
 
 
@@ -78,6 +86,7 @@ class HdfrmsEnv(gymnasium.Env):
         self.task_name, self.obs_type, self.render_mode = task, obs_type, render_mode
         self.render_size, self.camera_id = (height, width), camera_id
         self.dm_env = load(task, task_kwargs, environment_kwargs)
+        self.time_limit = task_time_limit(task, task_kwargs)  # s
         self.keys = tuple(self.dm_env.observation_spec())
         bounds = observation_bounds(self.dm_env.physics, self.keys)
         self.low = np.concatenate([bounds[k][0] for k in self.keys])

@@ -18,6 +18,8 @@ Observations (all float64):
 | modal | 4 | link-3 modal q1, q2 (cm of tip deflection), rates (cm/s); strain gauges |
 | reference | 6 | desired angles and rates (track tasks) |
 | target_offset | 3 | target minus tip position (m) (reach) |
+| chamber_pressures | 6 | p1, p2 per actuator / supply pressure (track tasks, ``measurements``) |
+| hinge_angles, hinge_rates | N each | link-3 hinge angles (rad), rates (rad/s) (the same) |
 
 Rewards lie in [0, 1] (``rewards.tolerance``). Fidelity ``physical`` (default, preset
 ``feasible``, which can hold 600 kg) or ``paper`` through ``task_kwargs``.
@@ -52,7 +54,7 @@ from hdfrms_mj.trajectory import paper_trajectory
 _DEFAULT_TIME_LIMIT = 10.0
 _CONTROL_TIMESTEP = 1e-3
 _SEGMENTS = 8
-_TRACK_BOUND = 0.02  # rad
+TRACK_BOUND = 0.02  # rad
 SUITE = containers.TaggedTasks()
 
 
@@ -74,17 +76,19 @@ def _environment(task, preset, fidelity, time_limit, environment_kwargs):
 
 @SUITE.add("benchmarking")
 def track(time_limit=_DEFAULT_TIME_LIMIT, random=None, fidelity="physical",
-          preset="feasible", environment_kwargs=None):
-    """Track the paper's trajectory with a payload drawn per episode (0-600 kg)."""
-    return _environment(Track(random=random), preset, fidelity, time_limit, environment_kwargs)
+          preset="feasible", environment_kwargs=None, measurements=False):
+    """Track the paper's trajectory with a payload drawn per episode (0-600 kg);
+    ``measurements``: also the chamber pressures and the hinge angles and rates."""
+    return _environment(Track(random=random, measurements=measurements), preset, fidelity,
+                        time_limit, environment_kwargs)
 
 
 @SUITE.add("benchmarking")
 def track_payload_change(time_limit=_DEFAULT_TIME_LIMIT, random=None, fidelity="physical",
-                         preset="feasible", environment_kwargs=None):
+                         preset="feasible", environment_kwargs=None, measurements=False):
     """Track the trajectory while the payload drops or ramps during the episode."""
-    return _environment(Track(random=random, payload_change=True), preset, fidelity,
-                        time_limit, environment_kwargs)
+    return _environment(Track(random=random, payload_change=True, measurements=measurements),
+                        preset, fidelity, time_limit, environment_kwargs)
 
 
 @SUITE.add("benchmarking")
@@ -182,6 +186,11 @@ class Physics(mujoco.Physics):
         return self._hydraulics.arm
 
     @property
+    def plant(self) -> PlantStep:
+        """The plant step bound to this MjData (the batch stepper steps it directly)."""
+        return self._plant
+
+    @property
     def fidelity(self) -> str:
         return self._hydraulics.fidelity
 
@@ -232,6 +241,13 @@ class Physics(mujoco.Physics):
     def hinge_angles(self) -> np.ndarray:
         return self.data.qpos[self._hq].copy()
 
+    def hinge_rates(self) -> np.ndarray:
+        return self.data.qvel[self._hd].copy()
+
+    def chamber_pressures(self) -> np.ndarray:
+        """p1, p2 of each actuator / supply pressure (6,) (physical fidelity; 0 in paper)."""
+        return self._plant.views.pressure[0].ravel() / self._hydraulics.preset.fluid.supply_pa
+
     def load_pressures(self) -> np.ndarray:
         return self._plant.load_pressure()[0] / self._hydraulics.preset.fluid.supply_pa
 
@@ -270,8 +286,8 @@ class _ArmTask(base.Task):
 class Track(_ArmTask):
     """Follow theta_d(t) of the paper; reward: mean tolerance of the joint errors."""
 
-    def __init__(self, random=None, payload_change=False):
-        self._payload_change = payload_change
+    def __init__(self, random=None, payload_change=False, measurements=False):
+        self._payload_change, self._measurements = payload_change, measurements
         self._reference = (None, None)  # (time, (theta_d, rate)): a pure function of time
         super().__init__(random=random)
 
@@ -301,12 +317,16 @@ class Track(_ArmTask):
         th, rate = self.reference(physics)
         obs = self.sensor_observations(physics)
         obs["reference"] = np.concatenate([th, rate])
+        if self._measurements:  # what a model-based controller reads besides
+            obs["chamber_pressures"] = physics.chamber_pressures()
+            obs["hinge_angles"] = physics.hinge_angles()
+            obs["hinge_rates"] = physics.hinge_rates()
         return obs
 
     def get_reward(self, physics):
         th, _ = self.reference(physics)
         err = np.abs(physics.joint_angles() - th)
-        return float(np.mean(rewards.tolerance(err, bounds=(0, _TRACK_BOUND), margin=0.3,
+        return float(np.mean(rewards.tolerance(err, bounds=(0, TRACK_BOUND), margin=0.3,
                                                sigmoid="gaussian")))
 
 
@@ -334,7 +354,7 @@ class SuppressVibration(_ArmTask):
         modal = physics.modal_readings()
         still = rewards.tolerance(np.linalg.norm(modal[:2]), bounds=(0, 0.2), margin=2.0)
         hold = np.mean(rewards.tolerance(np.abs(physics.joint_angles() - self._pose),
-                                         bounds=(0, _TRACK_BOUND), margin=0.3))
+                                         bounds=(0, TRACK_BOUND), margin=0.3))
         return float(still * hold)
 
 

@@ -21,43 +21,42 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from hdfrms_mj.suite.batch import BatchStepper
 from hdfrms_mj.suite.gym import HdfrmsEnv
 
 _FIELDS = (("obs", None), ("action", 3), ("reward", 1), ("terminated", 1), ("truncated", 1))
 
 
 class _Batch:
-    """A contiguous slice of the vector's environments and views of its rows of the arrays."""
+    """A contiguous slice of the vector's environments, stepped by a
+    :class:`~hdfrms_mj.suite.batch.BatchStepper` into views of its rows of the arrays."""
 
     def __init__(self, env_kwargs: dict, rows: range, arrays: dict, first=None):
         self.envs = [first] if first is not None else []
         self.envs += [HdfrmsEnv(**env_kwargs) for _ in range(len(rows) - len(self.envs))]
-        self.rows = slice(rows.start, rows.stop)
-        self.arrays = arrays
+        self.stepper = BatchStepper(self.envs)
+        sl = slice(rows.start, rows.stop)
+        self.obs, self.action = arrays["obs"][sl], arrays["action"][sl]
+        self.flags = tuple(arrays[k][sl] for k in ("reward", "terminated", "truncated"))
         self.done = np.zeros(len(rows), bool)
 
     def reset(self, seeds) -> None:
-        obs = self.arrays["obs"][self.rows]
-        for i, (env, seed) in enumerate(zip(self.envs, seeds, strict=True)):
-            obs[i] = env.reset(seed=seed)[0]
+        for i, seed in enumerate(seeds):
+            self.stepper.reset_one(i, self.obs[i], seed)
         self.done[:] = False
-        self.arrays["reward"][self.rows] = 0.0
-        self.arrays["terminated"][self.rows] = 0.0
-        self.arrays["truncated"][self.rows] = 0.0
+        for flag in self.flags:
+            flag[:] = 0.0
 
     def step(self) -> None:
-        a = self.arrays
-        obs, action = a["obs"][self.rows], a["action"][self.rows]
-        reward, term, trunc = (a[k][self.rows] for k in ("reward", "terminated", "truncated"))
-        for i, env in enumerate(self.envs):
-            if self.done[i]:  # NEXT_STEP autoreset: this step only resets
-                obs[i] = env.reset()[0]
-                reward[i], term[i], trunc[i] = 0.0, 0.0, 0.0
-                self.done[i] = False
-                continue
-            obs[i], reward[i], te, tr, _ = env.step(action[i])
-            term[i], trunc[i] = te, tr
-            self.done[i] = te or tr
+        reward, term, trunc = self.flags
+        for i in np.flatnonzero(self.done):  # NEXT_STEP autoreset: this step only resets
+            self.stepper.reset_one(i, self.obs[i])
+            reward[i], term[i], trunc[i] = 0.0, 0.0, 0.0
+        live = np.flatnonzero(~self.done)
+        if live.size:
+            self.stepper.step(live, self.action, self.obs, reward, term, trunc)
+        self.done[:] = False
+        self.done[live] = (term[live] != 0.0) | (trunc[live] != 0.0)
 
     def close(self) -> None:
         for env in self.envs:

@@ -97,11 +97,16 @@ def _agent_rate(env, num_envs: int, steps: int) -> float:
     return steps * max(num_envs, 1) / (time.perf_counter() - t0)
 
 
-def suite_cost(task: str = "track", counts=(2, 16, 64), steps: int = 3000) -> dict:
+def suite_cost(task: str = "track", counts=(2, 16, 64), steps: int = 3000,
+               rounds: int = 10) -> dict:
     """The Gymnasium suite's agent steps/s: one env, ``make_vec`` at each K of ``counts``
-    (the project's vector env) and Gymnasium's AsyncVectorEnv at K = 2, beside the bare
-    physics of the same model (the plant's 10 substeps per agent step, and 10 bare mj_step),
-    all in this process's run; ``steps`` agent steps per measurement (>= 20 vector steps)."""
+    (the project's vector env, with its default workers, and K = 16 in this process) and
+    Gymnasium's AsyncVectorEnv at K = 2, beside the bare physics of the same model (the
+    plant's 10 substeps per agent step, and 10 bare mj_step); ``steps`` agent steps per
+    measurement, split into ``rounds`` rounds (>= 5 vector steps each). All environments are
+    built first, then measured round by round, one env first in each, so that every one sees
+    the same changes in the machine's load; a rate is the total of its rounds, a speedup the
+    vector's rate over one env's, with the spread of the per-round ratios."""
     import gymnasium
 
     from hdfrms_mj import suite
@@ -118,21 +123,34 @@ def suite_cost(task: str = "track", counts=(2, 16, 64), steps: int = 3000) -> di
     plant = steps / (time.perf_counter() - t0)
     bare = 1.0 / (n * _bare(physics.model.ptr, steps * n // 4))
     one = gymnasium.make(env_id)
-    single = _agent_rate(one, 0, steps)
-    one.close()
+    vectors = [(k, None, gymnasium.make_vec(env_id, num_envs=k)) for k in counts]
+    vectors.append((16, 0, gymnasium.make_vec(env_id, num_envs=16, workers=0)))
+    vectors.append((2, "gymnasium async", gymnasium.make_vec(env_id, num_envs=2,
+                                                             vectorization_mode="async")))
+    singles, rates = [], [[] for _ in vectors]
+    single_steps = max(steps // rounds, 5)
+    for _ in range(rounds):
+        singles.append(_agent_rate(one, 0, single_steps))
+        for (k, _, envs), out in zip(vectors, rates, strict=True):
+            out.append(_agent_rate(envs, k, max(steps // (k * rounds), 5)))
+    single = _total_rate(singles, single_steps)
     rows = []
-    for k in counts:
-        envs = gymnasium.make_vec(env_id, num_envs=k)
-        rows.append({"num_envs": k, "workers": envs.workers,
-                     "agent_steps_per_s": _agent_rate(envs, k, max(steps // k, 20))})
+    for (k, workers, envs), out in zip(vectors, rates, strict=True):
+        ratio = [r / s for r, s in zip(out, singles, strict=True)]
+        rate = _total_rate(out, max(steps // (k * rounds), 5) * k)
+        rows.append({"num_envs": k, "workers": getattr(envs, "workers", workers),
+                     "agent_steps_per_s": rate, "speedup": rate / single,
+                     "speedup_per_round": ratio})
         envs.close()
-        rows[-1]["speedup"] = rows[-1]["agent_steps_per_s"] / single
-    envs = gymnasium.make_vec(env_id, num_envs=2, vectorization_mode="async")
-    gym_async = _agent_rate(envs, 2, max(steps // 2, 20))
-    envs.close()
-    return {"task": task, "cores": default_workers(64) or 1, "bare_mj_step_agent_steps_per_s":
-            bare, "physics_agent_steps_per_s": plant, "one_env_agent_steps_per_s": single,
-            "vector": rows, "gymnasium_async_k2_agent_steps_per_s": gym_async}
+    one.close()
+    return {"task": task, "cores": default_workers(64) or 1, "rounds": rounds,
+            "bare_mj_step_agent_steps_per_s": bare, "physics_agent_steps_per_s": plant,
+            "one_env_agent_steps_per_s": single, "vector": rows}
+
+
+def _total_rate(rates, steps_per_round: int) -> float:
+    """Agent steps/s over all rounds (each of ``steps_per_round`` agent steps)."""
+    return len(rates) * steps_per_round / sum(steps_per_round / r for r in rates)
 
 
 def report_suite(task: str = "track", steps: int = 3000, json_path=None) -> int:
@@ -140,14 +158,17 @@ def report_suite(task: str = "track", steps: int = 3000, json_path=None) -> int:
     from hdfrms_mj.outputs.files import write_json
 
     r = suite_cost(task, steps=steps)
-    print(f"{r['task']} on {r['cores']} core(s): bare mj_step x10 "
-          f"{r['bare_mj_step_agent_steps_per_s']:.0f}, physics (plant + mj_step) "
+    print(f"{r['task']} on {r['cores']} core(s), {r['rounds']} interleaved rounds: bare mj_step "
+          f"x10 {r['bare_mj_step_agent_steps_per_s']:.0f}, physics (plant + mj_step) "
           f"{r['physics_agent_steps_per_s']:.0f}, one env {r['one_env_agent_steps_per_s']:.0f} "
           "agent steps/s")
     for row in r["vector"]:
-        print(f"make_vec K = {row['num_envs']:>2} ({row['workers']} workers): "
-              f"{row['agent_steps_per_s']:.0f} agent steps/s (x{row['speedup']:.2f} of one env)")
-    print(f"Gymnasium AsyncVectorEnv K = 2: {r['gymnasium_async_k2_agent_steps_per_s']:.0f}")
+        lo, hi = min(row["speedup_per_round"]), max(row["speedup_per_round"])
+        name = (f"make_vec K = {row['num_envs']:>2} ({row['workers']} workers)"
+                if isinstance(row["workers"], int) else
+                f"Gymnasium AsyncVectorEnv K = {row['num_envs']}")
+        print(f"{name}: {row['agent_steps_per_s']:.0f} agent steps/s "
+              f"(x{row['speedup']:.2f} of one env; rounds x{lo:.2f} .. x{hi:.2f})")
     if json_path:
         write_json(json_path, r)
     return 0
