@@ -260,17 +260,18 @@ def test_baseline_episode_metrics_and_bootstrap():
     assert mean == 2.5 and 1.0 <= lo < mean < hi <= 4.0
 
 
-def test_ppo_training_smoke():
-    """The training command runs (a few hundred steps, one seed), when SB3 is installed."""
+@pytest.mark.slow
+def test_sac_training_smoke(tmp_path):
+    """The table's training command (``hdfrms baselines --steps N``) end to end: 300 SAC
+    steps on 50 ms episodes, one seed; the agent's row and the versions are written."""
     pytest.importorskip("stable_baselines3")
-    import importlib.util
-    from pathlib import Path
-    path = Path(__file__).resolve().parents[1] / "examples" / "train_ppo.py"
-    spec = importlib.util.spec_from_file_location("train_ppo", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    result = module.train_and_evaluate("track", steps=256, seed=0, eval_time_limit=0.05)
-    assert result["steps"] == 50 and 0.0 <= result["return"] <= 50.0
+    from hdfrms_mj.suite import baselines
+    result = baselines.run("track", seeds=1, out=tmp_path, policies=("sac",), steps=300,
+                           time_limit=0.05)
+    (episode,) = result["policies"]["sac"]["episodes"]
+    assert episode["steps"] == 50 and 0.0 <= episode["return"] <= 50.0
+    assert episode["train_steps"] == 300 and result["versions"]["stable-baselines3"]
+    assert "| sac |" in (tmp_path / "baselines.md").read_text()
 
 
 @pytest.mark.parametrize("env_id", IDS)

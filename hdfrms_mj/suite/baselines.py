@@ -1,10 +1,13 @@
 """The baseline table of docs/suite.md: episode return and physical metrics per policy.
 
-``hdfrms baselines --task track --seeds 5 --out DIR`` runs each reference policy (random
-actions, the joint PID of :mod:`hdfrms_mj.suite.policies`) for one episode per seed
-(``reset(seed=s)``, s = 0 .. K-1) through the Gymnasium env and writes ``baselines.json``
-(per-episode numbers, the mean and a 95 % percentile-bootstrap confidence interval of the
-mean over seeds, and the versions used) and ``baselines.md`` (the table).
+``hdfrms baselines --task track --steps N --seeds 5 --out DIR`` runs each reference policy
+(random actions, the joint PID of :mod:`hdfrms_mj.suite.policies`, the composite controller
+of :mod:`hdfrms_mj.suite.composite_policy`; the last two on the track tasks only, which have
+a reference) and, with ``--steps`` N > 0, the SAC agent of :mod:`hdfrms_mj.suite.rl` trained
+for N agent steps per seed, for one episode per seed (``reset(seed=s)``, s = 0 .. K-1)
+through the Gymnasium env and writes ``baselines.json`` (per-episode numbers, the mean and a
+95 % percentile-bootstrap confidence interval of the mean over seeds, and the versions used)
+and ``baselines.md`` (the table).
 
 Episode return: the sum of the per-step rewards (each in [0, 1]; 10 000 agent steps in a
 ``track`` episode, so at most 10 000). Physical metrics over the episode: RMS joint tracking
@@ -22,9 +25,13 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from hdfrms_mj.errors import HdfrmsError
+from hdfrms_mj.suite import rl
+from hdfrms_mj.suite.composite_policy import CompositePolicy
 from hdfrms_mj.suite.policies import PIDPolicy
 
-POLICIES = ("random", "pid")
+POLICIES = ("random", "pid", "composite")
+TRACKING = ("pid", "composite")  # policies that follow the track tasks' reference
 
 
 class _Obs:
@@ -41,6 +48,8 @@ def _policy(name: str, seed: int, preset):
     if name == "pid":
         pid = PIDPolicy(preset)
         return lambda obs: pid(_Obs(obs))
+    if name == "composite":
+        return CompositePolicy(preset)
     raise ValueError(f"unknown policy {name!r} (known: {', '.join(POLICIES)})")
 
 
@@ -51,7 +60,9 @@ def episode(task: str, policy, seed: int, time_limit=None, flat: bool = False) -
 
     from hdfrms_mj import suite
 
-    task_kwargs = None if time_limit is None else {"time_limit": time_limit}
+    task_kwargs = {} if time_limit is None else {"time_limit": time_limit}
+    if policy == "composite":  # it reads the chamber pressures and the hinges too
+        task_kwargs["measurements"] = True
     env = gymnasium.make(suite.ENV_IDS[task], obs_type="dict", task_kwargs=task_kwargs)
     obs, _ = env.reset(seed=seed)
     preset = env.unwrapped.dm_env.physics.hydraulics.preset
@@ -86,7 +97,7 @@ def bootstrap_ci(values, resamples: int = 10000, level: float = 0.95, seed: int 
 
 
 def versions() -> dict:
-    out = {"python": platform.python_version()}
+    out = {"python": platform.python_version(), **rl.versions()}
     for dist in ("hdfrms-mj", "mujoco", "dm-control", "gymnasium", "numpy"):
         try:
             out[dist] = metadata.version(dist)
@@ -110,15 +121,34 @@ def table(results: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run(task: str = "track", seeds: int = 5, out=None, policies=POLICIES) -> dict:
-    """Every policy on seeds 0 .. seeds-1; writes baselines.json and baselines.md to ``out``."""
+def run(task: str = "track", seeds: int = 5, out=None, policies=None, steps: int = 0,
+        time_limit=None, agent_seeds=None) -> dict:
+    """Every policy of ``policies`` (default: :data:`POLICIES`, and "sac" where ``steps`` >
+    0) on seeds 0 .. seeds-1, the SAC agent trained ``steps`` agent steps per seed on
+    seeds 0 .. agent_seeds-1 (stable-baselines3 needed); ``time_limit`` (s): shorter
+    episodes, training ones included (smoke tests). Writes baselines.json and baselines.md
+    to ``out``."""
+    agent_seeds = seeds if agent_seeds is None else agent_seeds
     results = {"task": task, "seeds": seeds, "versions": versions(), "policies": {}}
-    if not task.startswith("track"):  # the PID follows the reference of the track tasks
-        policies = [p for p in policies if p != "pid"]
-    jobs = [(p, s) for p in policies for s in range(seeds)]
+    if policies is None:
+        policies = [*POLICIES, "sac"] if steps > 0 else list(POLICIES)
+    if not task.startswith("track"):  # the PID and the composite follow a reference
+        policies = [p for p in policies if p not in TRACKING]
+    if "sac" in policies:
+        if steps <= 0 or not rl.available():
+            raise HdfrmsError("the SAC agent needs --steps N > 0, stable-baselines3 and torch: "
+                              "pip install torch==2.13.0 stable-baselines3 (docs/suite.md)")
+        results["sac"] = {"algorithm": rl.ALGORITHM, "train_steps": steps}
+    jobs = [(p, s) for p in policies for s in range(agent_seeds if p == "sac" else seeds)]
     for name, seed in tqdm(jobs, desc=f"baselines {task}", unit="episode"):
         row = results["policies"].setdefault(name, {"episodes": []})
-        row["episodes"].append(episode(task, name, seed))
+        if name == "sac":
+            with tqdm(total=steps, desc=f"  SAC seed {seed}", unit="step", leave=False) as bar:
+                agent, seconds = rl.train(task, steps, seed, bar, time_limit)
+            result = episode(task, agent, seed, time_limit, flat=True)
+            row["episodes"].append(dict(result, train_steps=steps, train_s=seconds))
+        else:
+            row["episodes"].append(episode(task, name, seed, time_limit))
     for row in results["policies"].values():
         row["return_mean_ci"] = bootstrap_ci([e["return"] for e in row["episodes"]])
     if out is not None:
@@ -129,7 +159,8 @@ def run(task: str = "track", seeds: int = 5, out=None, policies=POLICIES) -> dic
     return results
 
 
-def report(task: str = "track", seeds: int = 5, out=None) -> int:
+def report(task: str = "track", seeds: int = 5, out=None, steps: int = 0, policies=None,
+           agent_seeds=None) -> int:
     """``hdfrms baselines``: run, print the table."""
-    print(table(run(task, seeds, out)), end="")
+    print(table(run(task, seeds, out, policies, steps, agent_seeds=agent_seeds)), end="")
     return 0

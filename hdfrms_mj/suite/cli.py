@@ -10,28 +10,57 @@ TASKS = ("track", "track_payload_change", "suppress_vibration", "reach")
 
 def add_baselines_parser(sub) -> None:
     """Register ``hdfrms baselines`` on the CLI's subparsers."""
-    p = sub.add_parser("baselines", help="the suite's baseline table (random, PID) per task")
+    p = sub.add_parser("baselines", help="the suite's baseline table (random, PID, composite, "
+                       "a trained SAC agent) per task")
     p.add_argument("--task", default="track", choices=TASKS)
     p.add_argument("--seeds", type=_seeds, default=5, help="episodes per policy (default 5)")
+    p.add_argument("--steps", type=_steps, default=0,
+                   help="train the SAC agent for N agent steps per seed (0, the default: no "
+                        "agent; needs stable-baselines3 and torch)")
+    p.add_argument("--policies", type=_policies, default=None,
+                   help="a comma-separated subset of random,pid,composite,sac (default: all "
+                        "that apply; sac with --steps)")
+    p.add_argument("--agent-seeds", type=_seeds, default=None,
+                   help="seeds of the trained agent (default: --seeds)")
     p.add_argument("--out", type=output_dir,
                    help="write baselines.json and baselines.md to this folder")
     p.set_defaults(func=cmd_baselines)
 
 
-def _seeds(text: str) -> int:
+def _integer(text: str, low: int, high: int) -> int:
     import argparse
 
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"'{text[:40]}' is not an integer") from None
-    if not 1 <= value <= 1000:
-        raise argparse.ArgumentTypeError(f"{value} must be from 1 to 1000")
+    if not low <= value <= high:
+        raise argparse.ArgumentTypeError(f"{value} must be from {low} to {high}")
     return value
 
 
+def _seeds(text: str) -> int:
+    return _integer(text, 1, 1000)
+
+
+def _policies(text: str) -> tuple:
+    import argparse
+
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    known = ("random", "pid", "composite", "sac")
+    bad = [n for n in names if n not in known]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(f"unknown policy '{(bad or [text])[0][:40]}' "
+                                         f"(known: {', '.join(known)})")
+    return names
+
+
+def _steps(text: str) -> int:
+    return _integer(text, 0, 10**8)
+
+
 def cmd_baselines(args) -> int:
-    """The suite's baseline table (random, PID) over seeded episodes; docs/suite.md."""
+    """The suite's baseline table over seeded episodes; docs/suite.md."""
     from hdfrms_mj.suite.baselines import report
 
-    return report(args.task, args.seeds, args.out)
+    return report(args.task, args.seeds, args.out, args.steps, args.policies, args.agent_seeds)
