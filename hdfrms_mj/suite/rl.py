@@ -12,7 +12,9 @@ Needs stable-baselines3 and torch (``pip install torch==2.13.0 stable-baselines3
   joints' response; at 1 ms a decision barely moves the arm), with the tracking error as
   a feature and SB3's running observation normalisation (VecNormalize: the entries span
   1e-3 to 1e3 in their own units; rewards as they are), torch on one thread, for ``steps``
-  agent steps in all; the training episodes are the task's own (10 s for ``track``);
+  agent steps in all; training episodes of :data:`TRAIN_EPISODE_S` (2 s): a reset puts the
+  arm near the reference, where the reward's tolerance has a gradient, while random
+  exploration over a 10 s episode carries it 0.5-1 rad away, where it has almost none;
 - evaluation: one deterministic episode from ``reset(seed=s)``, scored as every policy of
   ``hdfrms baselines`` is (:func:`hdfrms_mj.suite.baselines.episode`).
 """
@@ -26,6 +28,8 @@ SAC_OPTIONS = {"learning_starts": 1000, "gamma": 0.95, "batch_size": 128,
                "gradient_steps": 2, "policy_kwargs": {"net_arch": [64, 64]}}
 TRAIN_ENVS = 4
 REPEAT = 10  # agent steps (ms) per decision
+TRAIN_EPISODE_S = 2.0  # training episodes: each starts near the reference, where the reward
+# has a gradient (at 0.6 rad of error the tolerance gives < 1e-3)
 ALGORITHM = (f"SB3 SAC (MlpPolicy 64x64, batch 128, gamma 0.95, 2 gradient steps per "
              f"{TRAIN_ENVS} transitions, 1000 warm-up decisions, VecNormalize obs, decisions "
              f"held {REPEAT} ms, tracking error as a feature)")
@@ -71,7 +75,7 @@ def train(task: str, steps: int, seed: int, bar=None, train_time_limit=None):
     from hdfrms_mj.suite.sb3_batch import BatchVecEnv, agent_policy
 
     torch.set_num_threads(1)
-    kwargs = None if train_time_limit is None else {"time_limit": train_time_limit}
+    kwargs = {"time_limit": TRAIN_EPISODE_S if train_time_limit is None else train_time_limit}
     venv = VecNormalize(BatchVecEnv(task, TRAIN_ENVS, REPEAT, kwargs), norm_reward=False)
     venv.seed(1000 * (seed + 1))
     decisions = max(steps // REPEAT, 2 * TRAIN_ENVS)
