@@ -8,6 +8,21 @@ import pytest
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionstart(session):
+    """Under pytest-xdist, the controller compiles numba's cached kernels once, before the
+    workers start: every shipped path's short golden run (tests/golden.py), in one process.
+    Without it each worker, and each CLI subprocess started before the cache is written,
+    compiles the same kernels (about 40 s of CPU each on a cold checkout, as in CI)."""
+    if getattr(session.config.option, "numprocesses", None) and not hasattr(session.config,
+                                                                             "workerinput"):
+        done = subprocess.run([sys.executable, "-c", "import golden; golden.compute()"],
+                              cwd=os.path.dirname(__file__), capture_output=True, text=True,
+                              timeout=900)
+        if done.returncode != 0:  # the tests themselves will say what is wrong
+            print("numba warm-up failed:", done.stderr[-2000:])
+
+
 @pytest.fixture(scope="session")
 def paper():
     from hdfrms_mj.params import load_preset
