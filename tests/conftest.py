@@ -30,25 +30,25 @@ def paper():
     return load_preset("paper")
 
 
+def _saved_run(tmp_path_factory, scenario: str, duration_s: str):
+    """The log.npz of `hdfrms run SCENARIO --duration S`, in a fresh folder."""
+    out = tmp_path_factory.mktemp("run") / "out"
+    done = subprocess.run([sys.executable, "-m", "hdfrms_mj.cli", "run", scenario,
+                           "--duration", duration_s, "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return out / "log.npz"
+
+
 @pytest.fixture(scope="session")
 def run_log(tmp_path_factory):
     """The log.npz of a 0.2 s `hdfrms run nominal-0kg`, shared read-only by the log and viewer
     tests (they copy it before changing anything)."""
-    out = tmp_path_factory.mktemp("run") / "out"
-    done = subprocess.run([sys.executable, "-m", "hdfrms_mj.cli", "run", "nominal-0kg",
-                           "--duration", "0.2", "--out", str(out)],
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    return out / "log.npz"
+    return _saved_run(tmp_path_factory, "nominal-0kg", "0.2")
 
 
 @pytest.fixture(scope="session")
 def short_log(tmp_path_factory):
     """The log.npz of a 2.5 s run whose payload drops from 600 to 200 kg at 2 s (the arm moves
     a lot), shared read-only by the viewer tests."""
-    out = tmp_path_factory.mktemp("run") / "out"
-    done = subprocess.run([sys.executable, "-m", "hdfrms_mj.cli", "run", "payload-drop-2s",
-                           "--duration", "2.5", "--out", str(out)],
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    return out / "log.npz"
+    return _saved_run(tmp_path_factory, "payload-drop-2s", "2.5")
