@@ -198,6 +198,14 @@ class ClosedLoop:
         return row + 1
 
     def run(self, progress=None) -> dict:
+        # one BLAS thread for the whole run, the designs at reset included: the designs (16 x 16
+        # Riccati solves every 50 ms) are far too small for threads, and OpenBLAS's spinning
+        # workers took a core from the simulation (2.2-4.2x a bare mj_step at N = 10 with its
+        # default pool, 1.9-2.4x with one thread); the same bits either way
+        with threadpool_limits(limits=1, user_api="blas"):
+            return self._run(progress)
+
+    def _run(self, progress) -> dict:
         cfg, plant, ctl = self.cfg, self.plant, self.controller
         hold = plant.reset(cfg.theta0)
         ctl.reset(cfg.theta0)
@@ -217,15 +225,10 @@ class ClosedLoop:
         row = 0
         try:
             self.path = "fused" if fused else "general"  # which loop ran (tests read it)
-            # one BLAS thread: the designs (16 x 16 Riccati solves every 50 ms) are far too
-            # small for threads, whose spinning workers take a core from the simulation
-            # (2.2-4.2x a bare mj_step at N = 10 with OpenBLAS's default pool, 1.9-2.4x with
-            # one thread); the same bits either way
-            with threadpool_limits(limits=1, user_api="blas"):
-                if fused:
-                    row = self._run_fused(log, steps, progress)
-                else:
-                    row = self._run_general(log, steps, progress)
+            if fused:
+                row = self._run_fused(log, steps, progress)
+            else:
+                row = self._run_general(log, steps, progress)
         except DivergenceError as exc:
             row = getattr(exc, "row", row)
             err = DivergenceError(f"{exc} (controller {getattr(ctl, 'name', '?')})")
