@@ -190,6 +190,7 @@ def test_uncertainty_keeps_the_bound_and_sat_chatters_less_than_sgn(paper):
 @pytest.mark.parametrize("fidelity, preset, options", [
     ("paper", "paper", {}), ("physical", "feasible", {}),
     ("paper", "paper", {"schedule_every": 120}),  # a period the loop's hand-backs must meet
+    ("physical", "feasible", {"switching": "sgn"}),  # sgn's chatter: the valves clip
 ])
 def test_fused_fast_path_gives_the_same_log_as_the_general_path(fidelity, preset, options):
     """A payload step with the uncertainty on: every log key bitwise the same (in physical
@@ -213,6 +214,8 @@ def test_fused_fast_path_gives_the_same_log_as_the_general_path(fidelity, preset
     for key in sorted(keys):
         np.testing.assert_array_equal(logs[0][key], logs[1][key], err_msg=key)
     assert np.ptp(logs[0]["payload"]) == 400.0  # the step happened inside the run
+    if options.get("switching") == "sgn":  # the clipped fractions across the hand-backs
+        assert logs[0]["valve_clipped"][1:].max() > 0.0
 
 
 def test_a_log_series_the_fused_loop_does_not_write_sends_the_run_to_the_general_path(

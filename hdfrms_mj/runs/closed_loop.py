@@ -312,6 +312,7 @@ class ClosedLoop:
         offset = np.zeros(3)
         current = np.zeros(3)  # the valve currents of each step (pre writes them)
         lp = np.zeros((1, 3))  # load pressure before each step's current (pre writes it)
+        last_clipped = np.zeros(3)  # the valves' count of clipped steps at the last log row
         ctl_step, ctl_state = ctl.compiled()
         ctl_out = (ctl.parts, ctl.modal, ctl.critic_weights)  # views, for the log
         sensors = (m.actuator_force, m.hinge_angles, m.hinge_rates, data.qpos,
@@ -341,7 +342,8 @@ class ClosedLoop:
                     break
             n, row, code = fast_step.run_steps(n, end, steps, plant.dt, stepper.state, sensors,
                                                ctl_step, ctl_state, ctl_out, unc_args,
-                                               LOG_EVERY, logs, row, payload_kg, lp, current)
+                                               LOG_EVERY, logs, row, payload_kg, lp, current,
+                                               last_clipped)
             ctl.advance(n - ctl.steps)
             plant.steps = min(n, steps)
             if code > 0:

@@ -112,7 +112,7 @@ def _log(row, t, plant, load_pressure, current, ctl_out, qpos, logs, payload_kg,
 
 @njit(cache=True)
 def run_steps(n0, n1, last, dt, plant, sensors, ctl_step, ctl_state, ctl_out, unc, log_every,
-              logs, row, payload_kg, load_pressure, current):
+              logs, row, payload_kg, load_pressure, current, last_clipped):
     """Steps n0 .. n1 - 1 of the fused loop without leaving compiled code.
 
     ``plant``: the plant's PlantState; ``sensors``: (actuator force, hinge angles, hinge
@@ -124,14 +124,14 @@ def run_steps(n0, n1, last, dt, plant, sensors, ctl_step, ctl_state, ctl_out, un
     draws, C~, offset, qfrc_applied, joint_dof), draws precomputed with ``draw_row[n]`` >= 0
     where one is due; ``logs``: the log's arrays of :data:`LOG_KEYS`, the last four (chamber
     pressures, relief flags, spool positions, clipped fractions) written in physical fidelity
-    only. Per step: the draw,
-    :func:`pre`, the log row every ``log_every`` steps, the plant step. Returns (next step,
+    only; ``last_clipped`` (3,): the valves' running count of clipped steps at the last log
+    row, kept by the caller across calls (read only after row 0 has set it). Per step: the
+    draw, :func:`pre`, the log row every ``log_every`` steps, the plant step. Returns (next step,
     next log row, code): code 0 ran through, :data:`DONE` reached step ``last`` (after its
     log row), else the plant step's status (its step is the returned one minus 1).
     """
     psi = np.zeros(3)
     force = np.zeros(3)
-    last_clipped = np.zeros(3)  # (read only after row 0 has set it)
     qpos = sensors[3]
     draw_row = unc[1]
     for n in range(n0, n1):
