@@ -52,3 +52,16 @@ def short_log(tmp_path_factory):
     """The log.npz of a 2.5 s run whose payload drops from 600 to 200 kg at 2 s (the arm moves
     a lot), shared read-only by the viewer tests."""
     return _saved_run(tmp_path_factory, "payload-drop-2s", "2.5")
+
+
+@pytest.fixture(scope="session")
+def local_ray():
+    """One local Ray instance of 2 workers for the in-process sweeps (the tests of the xdist
+    group "ray" run in one process): the engine uses a Ray that its process already runs
+    (:func:`hdfrms_mj.sweep.engine.session`), so a test does not pay Ray's start and its
+    workers' first imports, about 15 s each here. Stopped at the end of the session."""
+    pytest.importorskip("ray", reason="Ray is not installed (pip install -e '.[sweep]')")
+    from hdfrms_mj.sweep.engine import session
+
+    with session(workers=2) as ray:
+        yield ray

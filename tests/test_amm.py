@@ -100,9 +100,10 @@ def test_undamped_amm_conserves_energy(paper, payload):
     amm = AssumedModeModel(paper, payload, "clamped_loaded")
     x0 = np.array([0.2, 0.4, -0.3, 0.02, 0.001])
     xd0 = np.array([0.8, -0.5, 0.6, 0.0, 0.0])
-    # integrator tolerance 1e-9: its own energy error is 6e-11 / 2.5e-10 of the swing, four
-    # decades under the bound; a wrong inertia or Coriolis term drifts far beyond it
-    sol = simulate(amm, x0, xd0, 1.0, t_eval=np.linspace(0, 1, 41), rtol=1e-9, atol=1e-11)
+    # integrator tolerance 1e-8: its own energy error is 6.5e-10 / 1.6e-9 of the swing (0 /
+    # 600 kg), nearly three decades under the bound; a wrong inertia or Coriolis term drifts
+    # far beyond it
+    sol = simulate(amm, x0, xd0, 1.0, t_eval=np.linspace(0, 1, 41), rtol=1e-8, atol=1e-10)
     energy = np.array([amm.kinetic_energy(y[:5], y[5:]) + amm.potential_energy(y[:5])
                        for y in sol.y.T])
     kinetic = np.array([amm.kinetic_energy(y[:5], y[5:]) for y in sol.y.T])

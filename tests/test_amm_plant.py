@@ -24,7 +24,8 @@ def test_the_plant_rests_at_its_equilibrium(paper):
 
 @pytest.mark.slow
 def test_the_stepper_follows_scipy_on_the_same_equations(paper):
-    """Against simulate_hydraulic (LSODA, rtol 1e-8) with a current step at 600 kg: 0.3 s in
+    """Against simulate_hydraulic (LSODA, rtol 1e-5: its angles differ from those at rtol 1e-8
+    by 3e-10 rad, six decades below the bound) with a current step at 600 kg: 0.3 s in
     which the joints move 0.06-0.08 rad. At 0 kg the same check passes at ten times the cost
     of the stiff reference; the 0 kg closed loop is compared with MuJoCo below. The hydraulic
     coupling is backward Euler (first order: it must damp the motor's 10 kHz oil column), so
@@ -36,7 +37,7 @@ def test_the_stepper_follows_scipy_on_the_same_equations(paper):
     for _ in range(3000):
         plant.step(current[None])
     ref = simulate_hydraulic(plant.amm, paper, x0, 0.3, lambda *_: current,
-                             force0=f0, t_eval=[0.3], rtol=1e-8, atol=1e-10).y[:, -1]
+                             force0=f0, t_eval=[0.3], rtol=1e-5, atol=1e-10).y[:, -1]
     moved = np.abs(ref[:3] - x0[:3]).max()
     assert moved > 0.05
     assert np.abs(plant.y[:3] - ref[:3]).max() < 3e-3 * moved

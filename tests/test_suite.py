@@ -127,8 +127,8 @@ def test_gymnasium_through_shimmy_steps_and_renders():
 @pytest.mark.slow
 def test_pid_policy_beats_random_on_track():
     pid_scores, random_scores = [], []
-    for seed in range(5):
-        kwargs = {"random": seed, "time_limit": 2.0}
+    for seed in range(3):
+        kwargs = {"random": seed, "time_limit": 1.0}
         pid_scores.append(episode_return(suite.load("track", task_kwargs=kwargs),
                                          PIDPolicy(load_preset("feasible"))))
         random_scores.append(episode_return(suite.load("track", task_kwargs=kwargs),

@@ -92,12 +92,11 @@ def _one_error_line(capsys) -> str:
 
 
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory):
+def reference(tmp_path_factory, request):
     """The 24-run sweep on one local worker: (sweep file, output folder)."""
     folder = tmp_path_factory.mktemp("sweep24")
     path = _file(folder, SWEEP_24.format(chunk=0))
-    if importlib.util.find_spec("ray") is None:
-        pytest.skip("Ray is not installed")
+    request.getfixturevalue("local_ray")  # skips without Ray
     assert sweep_main([str(path), "--out", str(folder / "one"), "--workers", "1"]) == 0
     return path, folder / "one"
 
@@ -216,6 +215,8 @@ def test_unreachable_address_ends_in_one_line(tmp_path, capsys, scheme):
 @pytest.mark.slow
 @needs_ray
 def test_two_workers_equal_one_worker_and_each_run_alone(reference, tmp_path):
+    # reference ran on --workers 1 and this on --workers 2 of the same Ray (local_ray): the
+    # engine keeps at most that many tasks in flight
     path, one = reference
     two = tmp_path / "two"
     assert sweep_main([str(path), "--out", str(two), "--workers", "2"]) == 0
@@ -240,6 +241,7 @@ def test_two_workers_equal_one_worker_and_each_run_alone(reference, tmp_path):
 
 @pytest.mark.slow
 @needs_ray
+@pytest.mark.usefixtures("local_ray")
 def test_diverging_runs_are_rows_with_time_and_actuator(tmp_path):
     # beta_e = 1e12 Pa (paper: 7e8) puts the oil column's pole far beyond what the 0.1 ms
     # step resolves: the load pressure leaves its range within 0.1 s
@@ -439,14 +441,17 @@ def test_a_run_alone_reports_its_own_failure_as_a_row():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("with_ray", [pytest.param(True, marks=pytest.mark.slow), False])
-def test_named_cases_through_the_engine_are_those_of_a_plain_run(monkeypatch, with_ray):
+def test_named_cases_through_the_engine_are_those_of_a_plain_run(monkeypatch, with_ray,
+                                                                  request):
     from hdfrms_mj.runs.execute import run_scenario
     from hdfrms_mj.runs.scenarios import load_scenario
     from hdfrms_mj.sweep.cases import run_cases
 
     if with_ray and importlib.util.find_spec("ray") is None:
         pytest.skip("Ray is not installed")
-    if not with_ray:
+    if with_ray:
+        request.getfixturevalue("local_ray")
+    else:
         monkeypatch.setitem(sys.modules, "ray", None)
     names = ["nominal-0kg", "uncertain-600kg"]
     got = run_cases(names, workers=2, duration_s=0.25, progress=False)
@@ -457,6 +462,7 @@ def test_named_cases_through_the_engine_are_those_of_a_plain_run(monkeypatch, wi
 
 @needs_ray
 @pytest.mark.slow
+@pytest.mark.usefixtures("local_ray")
 def test_bench_sweep_measures_the_same_runs_on_one_and_two_workers():
     from hdfrms_mj.sweep.bench import bench_sweep
 
@@ -465,3 +471,13 @@ def test_bench_sweep_measures_the_same_runs_on_one_and_two_workers():
     # the runs' own time is inside the elapsed time on one worker
     assert 0 < r["overhead_per_run_s"] < r["elapsed_1_s"] / r["runs"]
     assert r["cost_10s_run_s"] > r["run_cost_s"]
+
+
+@needs_ray
+def test_a_ray_the_process_already_runs_is_used_and_left_running(local_ray):
+    from hdfrms_mj.sweep.engine import session
+
+    before = local_ray.get_runtime_context().get_job_id()
+    with session(workers=1) as ray:
+        assert ray is local_ray and ray.get_runtime_context().get_job_id() == before
+    assert local_ray.is_initialized()  # not stopped by the inner session

@@ -5,7 +5,10 @@ MuJoCo's renderer on the CPU (MUJOCO_GL=egl), the front camera framing the whole
 angles times a factor, marked in the frame; the camera then backs off to hold the
 exaggerated motion, its distance from the replay's extent), time and payload written in a
 strip above the picture (it hides nothing), H.264 through the ffmpeg that imageio-ffmpeg
-ships. Frames are encoded one at a time as they are rendered (memory does not grow with the
+ships. Shadows and the floor's reflection are off: with the software GL of a machine without
+a GPU they made a frame 3.3x slower (220 against 66 ms at 640 x 332 here) and changed its
+pixels by 0.1 of 255 on average; multisampling stays on (without it the thin link's edges
+are jagged). Frames are encoded one at a time as they are rendered (memory does not grow with the
 run's length); the file is written whole or not at all.
 """
 
@@ -96,6 +99,8 @@ def iter_frames(log, exaggeration: float = 1.0, camera: str = "front", size=SIZE
     except Exception as exc:  # no GL context
         raise HdfrmsError(f"off-screen rendering is not available ({exc}); "
                           "set MUJOCO_GL=egl") from None
+    for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
+        renderer.scene.flags[flag] = False  # see the module docstring
     with renderer:
         for time_s, row in zip(times, rows, strict=True):
             qpos = np.array(log["qpos"][row], float)

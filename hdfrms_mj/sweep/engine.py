@@ -3,7 +3,9 @@
 - :func:`session`: without an address, a new local Ray instance with ``workers`` CPUs (never
   a cluster found on the machine), stopped at the end; with ``auto``, ``HOST:PORT`` or
   ``ray://HOST:PORT``, that cluster (its address is checked first, so an unreachable one
-  ends in one line within seconds).
+  ends in one line within seconds). A Ray this process has already started (a notebook's
+  own ``ray.init()``, or an enclosing :func:`session`) is used as it is and left running:
+  its worker count and environment are its own.
 - Every worker runs one thread (``OMP/OPENBLAS/MKL/NUMEXPR/NUMBA_NUM_THREADS=1`` through the
   job's ``runtime_env``) and stays alive between tasks, so the numba kernels are loaded from
   the on-disk cache once per worker, not once per run.
@@ -86,8 +88,12 @@ def _first_line(exc: BaseException) -> str:
 
 @contextmanager
 def session(workers: int | None = None, address: str | None = None):
-    """Ray for the duration of the block: a local instance or the cluster at ``address``."""
+    """Ray for the duration of the block: a local instance or the cluster at ``address``
+    (without an address, the Ray this process is already connected to, if any)."""
     ray = require_ray()
+    if not address and ray.is_initialized():
+        yield ray  # not ours to start or stop
+        return
     if address:
         check_address(address)
     try:
