@@ -93,7 +93,8 @@ def cmd_demo(args) -> int:
           flush=True)
     with ProgressBars() as bars:
         result = api.study("uncertain-600kg", compare_switching=True, out_dir=args.out,
-                           video=True, exaggeration=args.exaggeration, progress=bars)
+                           video=True, exaggeration=args.exaggeration, progress=bars,
+                           duration_s=args.duration)
     _print_run(result)
     return 0
 
@@ -363,6 +364,8 @@ def build_parser() -> argparse.ArgumentParser:
     _run_options(p, with_scenario=False)
     p.add_argument("--out", type=output_dir, default="videos/demo",
                    help="output folder (default videos/demo)")
+    p.add_argument("--duration", type=duration,
+                   help="simulated seconds (default the scenario's 10; shorter for a quick look)")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("render", help="replay a saved run into a video")

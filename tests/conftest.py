@@ -8,19 +8,29 @@ import pytest
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
+# the warm-up's two halves, run side by side: the fused loop's first case compiles its
+# kernels (about 45 s on a cold checkout here), the second half the general path's and the
+# rest (most of its kernels are the fused case's too, compiled again there)
+WARM_UP = ('golden.compute(["paper-600kg-fused"])',
+           'golden.compute([n for n in golden.CASES if n != "paper-600kg-fused"])')
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_sessionstart(session):
-    """Under pytest-xdist, the controller compiles numba's cached kernels once, before the
-    workers start: every shipped path's short golden run (tests/golden.py), in one process.
-    Without it each worker, and each CLI subprocess started before the cache is written,
-    compiles the same kernels (about 40 s of CPU each on a cold checkout, as in CI)."""
+    """Under pytest-xdist, the controller compiles numba's cached kernels before the workers
+    start: every shipped path's short golden run (tests/golden.py), in two processes side by
+    side (numba writes each cache file whole, so they may race). Without it each worker, and
+    each CLI subprocess started before the cache is written, compiles the same kernels (about
+    40 s of CPU each on a cold checkout, as in CI)."""
     if getattr(session.config.option, "numprocesses", None) and not hasattr(session.config,
                                                                              "workerinput"):
-        done = subprocess.run([sys.executable, "-c", "import golden; golden.compute()"],
-                              cwd=os.path.dirname(__file__), capture_output=True, text=True,
-                              timeout=900)
-        if done.returncode != 0:  # the tests themselves will say what is wrong
-            print("numba warm-up failed:", done.stderr[-2000:])
+        procs = [subprocess.Popen([sys.executable, "-c", f"import golden; {code}"],
+                                  cwd=os.path.dirname(__file__), stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.PIPE, text=True) for code in WARM_UP]
+        for proc in procs:
+            _, err = proc.communicate(timeout=900)
+            if proc.returncode != 0:  # the tests themselves will say what is wrong
+                print("numba warm-up failed:", err[-2000:])
 
 
 @pytest.fixture(scope="session")

@@ -150,12 +150,15 @@ def test_render_rejects_foreign_and_truncated_logs(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_demo_writes_a_video_plots_and_metrics(tmp_path):
-    # its time is the README's to state (measured), not a test's to assert
-    assert main(["demo", "--out", str(tmp_path / "demo")]) == 0
+    # 4 of its 10 s (the whole demo is the README's first command, its time measured there):
+    # every output, the steady window from 3 s included
+    assert main(["demo", "--duration", "4", "--out", str(tmp_path / "demo")]) == 0
     out = tmp_path / "demo"
     video = read_video(out / "video.mp4")
-    assert video.shape[0] >= 300  # 10 s at 30 fps
-    assert video.std() > 10 and np.abs(video[200].astype(int) - video[50]).mean() > 0.5
+    assert video.shape[0] == 121  # 4 s at 30 fps, both ends
+    assert video.std() > 10 and np.abs(video[100].astype(int) - video[20]).mean() > 0.5
+    for png in ("tracking.png", "currents.png", "currents_sat_vs_sgn.png"):
+        assert (out / png).stat().st_size > 10000
     import subprocess
 
     import imageio_ffmpeg
@@ -164,7 +167,8 @@ def test_demo_writes_a_video_plots_and_metrics(tmp_path):
                            capture_output=True, text=True)
     assert "h264" in probe.stderr
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["scenario"] == "uncertain-600kg" and max(metrics["rmse_steady"]) < 0.01
+    assert metrics["scenario"] == "uncertain-600kg" and metrics["duration_s"] == 4.0
+    assert max(metrics["rmse_steady"]) < 0.01
 
 
 @pytest.mark.slow
