@@ -240,9 +240,10 @@ class AssumedModeModel:
     def accelerations(self, x, xd, tau) -> np.ndarray:
         """x_dd from joint torques tau (3,) in N m."""
         x, xd = np.asarray(x, float), np.asarray(xd, float)
-        rhs = self.B @ np.asarray(tau, float) - self.bias(x, xd) - self.gravity(x)
+        mass, bias, gravity = self.dynamics(x, xd)  # one pass over the mass points
+        rhs = self.B @ np.asarray(tau, float) - bias - gravity
         rhs[3:] -= self.K @ x[3:] + self.D @ xd[3:]
-        return np.linalg.solve(self.mass_matrix(x), rhs)
+        return np.linalg.solve(mass, rhs)
 
     # ---- link-3 quantities ---------------------------------------------------------------------
     def tip_deflection(self, q) -> float:

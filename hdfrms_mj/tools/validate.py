@@ -188,10 +188,11 @@ def _simulate_held(amm: AssumedModeModel, duration, t_eval, held, y0=None, pulse
     def rhs(t, y):
         x, xd = y[:5], y[5:]
         tau3 = _pulse(t) if pulse else 0.0
-        force = amm.B @ np.array([0.0, 0.0, tau3]) - amm.bias(x, xd) - amm.gravity(x)
+        mass, bias, gravity = amm.dynamics(x, xd)  # one pass over the mass points
+        force = amm.B @ np.array([0.0, 0.0, tau3]) - bias - gravity
         force[3:] -= amm.K @ x[3:] + amm.D @ xd[3:]
         acc = np.zeros(5)
-        acc[free] = np.linalg.solve(amm.mass_matrix(x)[np.ix_(free, free)], force[free])
+        acc[free] = np.linalg.solve(mass[np.ix_(free, free)], force[free])
         return np.concatenate([xd, acc])
 
     y0 = np.zeros(10) if y0 is None else y0
