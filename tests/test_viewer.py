@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hdfrms_mj.cli import main
 from hdfrms_mj.outputs.run_log import load_run_log
 from hdfrms_mj.viewer.panel import families
 
@@ -72,7 +73,7 @@ def _view(*args, env=None):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["missing", "truncated", "foreign", "ragged", "badmodel"])
-def test_a_bad_log_ends_with_one_line_and_no_server(tmp_path, short_log, kind):
+def test_a_bad_log_ends_with_one_line_and_no_server(tmp_path, short_log, kind, capsys):
     path = tmp_path / f"{kind}.npz"
     if kind == "truncated":
         data = short_log.read_bytes()
@@ -86,10 +87,15 @@ def test_a_bad_log_ends_with_one_line_and_no_server(tmp_path, short_log, kind):
         else:
             log["model_xml"] = np.array("<mujoco><worldbody><body></mujoco>")
         np.savez(path, **log)
-    proc = _view(str(path), "--no-browser")
-    out, err = proc.communicate(timeout=60)
+    if kind == "missing":  # the real process: its exit code and its one line
+        proc = _view(str(path), "--no-browser")
+        out, err = proc.communicate(timeout=60)
+        code = proc.returncode
+    else:  # the same command in this process (a second's start-up less each)
+        code = main(["view", str(path), "--no-browser"])
+        out, err = capsys.readouterr()
     lines = err.strip().splitlines()
-    assert proc.returncode == 2 and len(lines) == 1, err
+    assert code == 2 and len(lines) == 1, err
     assert lines[0].startswith("hdfrms: error: ") and str(path) in lines[0]
     expected = {"missing": "no such run log", "truncated": "not a readable run log",
                 "foreign": "not an hdfrms run log", "ragged": "qpos has shape",
@@ -105,10 +111,10 @@ def test_a_bad_log_ends_with_one_line_and_no_server(tmp_path, short_log, kind):
     (["--port", "70000"], "is not a port number"),
     (["--port", "eighty"], "is not an integer"),
 ])
-def test_bad_host_or_port_ends_with_one_line(short_log, args, expected):
-    proc = _view(str(short_log), "--no-browser", *args)
-    out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 2 and len(err.strip().splitlines()) == 1, err
+def test_bad_host_or_port_ends_with_one_line(short_log, args, expected, capsys):
+    code = main(["view", str(short_log), "--no-browser", *args])
+    out, err = capsys.readouterr()
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
     assert expected in err and "hdfrms view:" not in out
 
 
