@@ -87,23 +87,21 @@ def test_run_rejects_an_unwritable_folder_and_a_bad_scenario_file(tmp_path, caps
     assert not (tmp_path / "o").exists() or list((tmp_path / "o").iterdir()) == []
 
 
-def _short_log(tmp_path, name, seed, scenario="uncertain-600kg"):
-    out = tmp_path / name
-    assert main(["run", scenario, "--duration", "0.3", "--seed", str(seed), "--out",
-                 str(out)]) == 0
-    return dict(np.load(out / "log.npz"))
+def _short_log(seed, scenario="uncertain-600kg"):
+    """The log of a 0.3 s run (`hdfrms run --seed` through the API; the log's round trip
+    through log.npz is tested with the run's outputs)."""
+    from hdfrms_mj import api
+
+    return api.run(scenario, duration_s=0.3, seed=seed).log
 
 
 @pytest.mark.slow
-def test_same_seed_same_log_and_seeds_matter_only_through_uncertainty(tmp_path):
-    a = _short_log(tmp_path, "a", 1)
-    b = _short_log(tmp_path, "b", 1)
-    c = _short_log(tmp_path, "c", 2)
+def test_same_seed_same_log_and_seeds_matter_only_through_uncertainty():
+    a, b, c = _short_log(1), _short_log(1), _short_log(2)
     for key in ("theta", "current", "load_pressure", "qpos"):
         np.testing.assert_array_equal(a[key], b[key])
     assert not np.array_equal(a["current"], c["current"])
-    n1 = _short_log(tmp_path, "n1", 1, "nominal-600kg")
-    n2 = _short_log(tmp_path, "n2", 2, "nominal-600kg")
+    n1, n2 = _short_log(1, "nominal-600kg"), _short_log(2, "nominal-600kg")
     np.testing.assert_array_equal(n1["theta"], n2["theta"])
 
 
