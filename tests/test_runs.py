@@ -187,6 +187,7 @@ def test_table4_reports_both_windows_beside_the_paper(tmp_path, capsys):
     assert np.array(data["paper"]["rmse"]).shape == (3, 6)
 
 
+@pytest.mark.slow  # every N and fidelity, the batch and the rig: about 10 s
 def test_bench_measures_closed_loop_against_bare_stepping(tmp_path):
     out = tmp_path / "bench.json"
     assert main(["bench", "--steps", "1000", "--json", str(out)]) == 0

@@ -474,6 +474,7 @@ def test_bench_sweep_measures_the_same_runs_on_one_and_two_workers():
 
 
 @needs_ray
+@pytest.mark.slow  # Ray's start
 def test_a_ray_the_process_already_runs_is_used_and_left_running(local_ray):
     from hdfrms_mj.sweep.engine import session
 
