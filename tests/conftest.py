@@ -41,12 +41,12 @@ def paper():
 
 
 def _saved_run(tmp_path_factory, scenario: str, duration_s: str):
-    """The log.npz of `hdfrms run SCENARIO --duration S`, in a fresh folder."""
+    """The log.npz of `hdfrms run SCENARIO --duration S`, in a fresh folder (in this
+    process: the command's own process is tested in tests/test_cli.py)."""
+    from hdfrms_mj.cli import main
+
     out = tmp_path_factory.mktemp("run") / "out"
-    done = subprocess.run([sys.executable, "-m", "hdfrms_mj.cli", "run", scenario,
-                           "--duration", duration_s, "--out", str(out)],
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
+    assert main(["run", scenario, "--duration", duration_s, "--out", str(out)]) == 0
     return out / "log.npz"
 
 
