@@ -63,6 +63,7 @@ import numpy as np
 from numba import njit
 
 from controllers.adp import adp_control, critic_gradient
+from controllers.critic_batch import batch_step
 from controllers.records import Record, RecordType, define_record
 from hdfrms_mj.plant.geometry import length_and_arm
 
@@ -98,6 +99,10 @@ class LearningDesign(NamedTuple):
     command_limit: float  # |mu_j| bound on the learning joints (rad/s^2)
     quadratic_range: float  # no data where |u_k'e| / c_k exceeds it
     model_rate: bool  # e_dot = [e_rate; mu] of the designer model, else measured
+    gain_map: np.ndarray  # (8, 2): each unit's share of its joint's [k_p, k_d] over w*'s
+    gain_step: float  # ls: the trust region on the gains' change a window (0: none)
+    normalise: bool  # ls: each sample weighted by 1 / |z|^4 (controllers.critic_batch)
+    crossing_gain: float  # the policy's share of v within pause_arm_m of J = 0 (1 at 2x)
 
 
 LEARNING_FIELDS = ("design", "info", "target", "solution", "work", "probe", "mu", "residual",
@@ -146,45 +151,6 @@ def probe_signal(design, t, out):
             for i in range(m):
                 s += math.sin(design.probe_frequency[i] * t + design.probe_phase[j, i])
             out[j] = design.probe_amplitude * s / m
-
-
-@njit(cache=True)
-def _solve(learn, w, joint):
-    """w_LS = S^-1 b over joint ``joint``'s learning units (Jacobi-scaled, ridge 1e-6 toward
-    w) into learn.solution; False where S is not positive definite (collinear data)."""
-    a, units = learn.work, learn.design.unit_joint
-    n = 0
-    idx = np.empty(8, np.int64)
-    for k in range(8):
-        if units[k] == joint:
-            if not learn.info[k, k] > 0.0:
-                return False
-            idx[n] = k
-            n += 1
-    for r in range(n):
-        dr = math.sqrt(learn.info[idx[r], idx[r]])
-        for c in range(n):
-            a[r, c] = learn.info[idx[r], idx[c]] / (dr * math.sqrt(learn.info[idx[c], idx[c]]))
-        a[r, r] += 1e-6
-        a[r, 8] = learn.target[idx[r]] / dr + 1e-6 * w[idx[r]] * dr
-    for c in range(n):  # elimination: the scaled S is symmetric positive definite
-        if not a[c, c] > 1e-6:  # collinear data (its scaled pivot): too little excitation
-            return False
-        for r in range(c + 1, n):
-            f = a[r, c] / a[c, c]
-            for k in range(c, n):
-                a[r, k] -= f * a[c, k]
-            a[r, 8] -= f * a[c, 8]
-    for r in range(n - 1, -1, -1):
-        s = a[r, 8]
-        for k in range(r + 1, n):
-            s -= a[r, k] * a[k, 8]
-        a[r, 8] = s / a[r, r]
-    for r in range(n):
-        learn.solution[idx[r]] = a[r, 8] / math.sqrt(learn.info[idx[r], idx[r]])
-        if not math.isfinite(learn.solution[idx[r]]):
-            return False
-    return True
 
 
 @njit(cache=True)
@@ -237,7 +203,8 @@ def _pauses(learn, slow, theta, t):
 
 @njit(cache=True)
 def _limits(learn, adp, e):
-    """Bound |mu_j| by command_limit (rad/s^2) and pause a joint while it is hit, or while
+    """Bound |mu_j| by command_limit (rad/s^2) and pause a joint while it is hit, within
+    2 pause_arm_m of J = 0 where the crossing's gain applies (crossing_gain < 1), or while
     one of its units is outside the features' quadratic range |u_k'e| / c_k < 0.5 (S(z) =
     z^2 to 2 %): there the fit is no policy evaluation. Returns whether any joint paused."""
     d = learn.design
@@ -245,6 +212,9 @@ def _limits(learn, adp, e):
     for j in range(3):
         if d.learns[j] and abs(learn.mu[j]) > d.command_limit:
             learn.mu[j] = math.copysign(d.command_limit, learn.mu[j])
+            learn.paused[j] = True
+            anyone = True
+        if d.learns[j] and d.crossing_gain != 1.0 and learn.arm[j] < 2.0 * d.pause_arm_m:
             learn.paused[j] = True
             anyone = True
     for k in range(8):
@@ -272,36 +242,6 @@ def _gradient(learn, adp, dt):
 
 
 @njit(cache=True)
-def _batch(learn, adp, dt):
-    """The batch least squares per learning joint: accumulate S, b over window_s of the
-    joint's unpaused data, then w <- w + A (w_LS - w) and a new window."""
-    d, w = learn.design, adp.critic_weights
-    for j in range(3):
-        if not d.learns[j] or learn.paused[j]:
-            continue
-        for k in range(8):
-            if d.unit_joint[k] == j:
-                learn.target[k] -= adp.eta[k] * learn.cost[j]
-                for i in range(8):
-                    if d.unit_joint[i] == j:
-                        learn.info[k, i] += adp.eta[k] * adp.eta[i]
-        learn.samples[j] += 1
-        if learn.samples[j] * dt < d.window_s:
-            continue
-        if _solve(learn, w, j):
-            for k in range(8):
-                if d.unit_joint[k] == j:
-                    w[k] += min(d.rate, 1.0) * (learn.solution[k] - w[k])
-            learn.updates[j] += 1
-        for k in range(8):
-            if d.unit_joint[k] == j:
-                learn.target[k] = 0.0
-                for i in range(8):
-                    learn.info[k, i] = 0.0
-        learn.samples[j] = 0
-
-
-@njit(cache=True)
 def learning_step(learn, adp, slow, theta, e, joint_accel, accel_d, t, dt, v):
     """The slow law with learning: v = mu + p (rad/s^2, into v), mu the critic's policy
     (paper eq. 58), and one step of the learning law where not paused (module docstring)."""
@@ -313,12 +253,14 @@ def learning_step(learn, adp, slow, theta, e, joint_accel, accel_d, t, dt, v):
     probe_signal(d, t, learn.probe)
     # the probe fades in over 1 s from learn_from_s, out over 1 s to probe_end_s, and out
     # between |J| = 2 pause_arm_m and pause_arm_m (the joint cannot follow it near J = 0):
-    # a step in the command would be a step in the actuator force
+    # a step in the command would be a step in the actuator force; over the same band the
+    # policy's share of the command falls from 1 to crossing_gain (kept within pause_arm_m)
     ramp = min(1.0, max(0.0, t - d.learn_from_s), max(0.0, d.probe_end_s - t))
     for j in range(3):
         fade = min(1.0, max(0.0, learn.arm[j] / d.pause_arm_m - 1.0))
         learn.probe[j] *= ramp * fade
-        v[j] = learn.mu[j] + learn.probe[j]
+        gain = d.crossing_gain + (1.0 - d.crossing_gain) * fade if d.learns[j] else 1.0
+        v[j] = gain * learn.mu[j] + learn.probe[j]
     _residual(learn, adp, e, joint_accel, accel_d)
     if anyone:
         learn.paused_steps[0] += 1
@@ -328,7 +270,7 @@ def learning_step(learn, adp, slow, theta, e, joint_accel, accel_d, t, dt, v):
         if not anyone:
             _gradient(learn, adp, dt)
     else:
-        _batch(learn, adp, dt)
+        batch_step(learn, adp, e, dt)
     for k in range(8):
         w = adp.critic_weights
         w[k] = min(max(w[k], d.w_low[k]), d.w_high[k])

@@ -58,8 +58,9 @@ LEARNING_OPTIONS = ("critic_init", "critic_law", "learning_rate", "probe_amplitu
 def learning_design(directions, optimum, velocity_source, law="ls", rate=None,
                     probe_amplitude=0.0, probe_end_s=0.0, probe_seed=0, window_s=3.0,
                     pause_arm_m=0.02, log_every=10, active=True, learn_from_s=2.0, edot="model",
-                    command_limit=30.0, quadratic_range=0.5,
-                    learn_coupling=True) -> LearningDesign:
+                    command_limit=math.inf, quadratic_range=0.5,
+                    learn_coupling=True, gain_map=None, gain_step=1.0, normalise=True,
+                    crossing_gain=0.5) -> LearningDesign:
     """The learning's constants, checked; a unit learns where its direction touches no
     velocity-source joint."""
     if edot not in ("model", "measured"):
@@ -94,7 +95,24 @@ def learning_design(directions, optimum, velocity_source, law="ls", rate=None,
                           float(probe_amplitude), float(probe_end_s), phase,
                           PROBE_FREQUENCIES.copy(), float(window_s), float(pause_arm_m),
                           int(log_every), float(learn_from_s), float(command_limit),
-                          float(quadratic_range), edot == "model")
+                          float(quadratic_range), edot == "model",
+                          np.zeros((8, 2)) if gain_map is None else np.asarray(gain_map, float),
+                          float(gain_step), bool(normalise), float(crossing_gain))
+
+
+def policy_gain_map(critic, optimum) -> np.ndarray:
+    """(8, 2): unit k's share of its joint's policy gains [k_p, k_d] per unit weight near the
+    origin (mu_j = -1/R_j sum_k w_k lambda_k u_k[3+j] u_k'e), each gain over its value at
+    ``optimum``; 0 for a unit that spans several joints."""
+    u, lam, r = np.asarray(critic.directions), np.asarray(critic.eigenvalues), np.diag(critic.R)
+    gains = np.zeros((8, 2))
+    for j in range(3):
+        own = np.all(u[:, [i for i in range(6) if i not in (j, 3 + j)]] == 0, axis=1)
+        own &= np.abs(u[:, [j, 3 + j]]).sum(axis=1) > 0
+        gains[own] = (lam[own] * u[own, 3 + j] / r[j])[:, None] * u[own][:, [j, 3 + j]]
+        ref = (np.asarray(optimum)[own, None] * gains[own]).sum(axis=0)
+        gains[own] /= np.where(np.abs(ref) > 0, ref, 1.0)
+    return gains
 
 
 def learning_active(cfg) -> bool:
@@ -111,5 +129,6 @@ def learning_setup(cfg, critic, velocity_source):
     weights = critic_start(cfg.critic_init, optimum) if active else np.array(critic.w0, float)
     design = learning_design(critic.directions, optimum, velocity_source, cfg.critic_law,
                              cfg.learning_rate, cfg.probe_amplitude, cfg.probe_end_s,
-                             cfg.probe_seed, active=active)
+                             cfg.probe_seed, active=active,
+                             gain_map=policy_gain_map(critic, optimum))
     return weights, critic_learning(design)
