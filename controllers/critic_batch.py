@@ -64,7 +64,7 @@ def _solve(learn, w, joint):
 
 
 @njit(cache=True)
-def _gain_change(d, w, target, joint):
+def gain_step_fraction(d, w, target, joint):
     """The trust region's step fraction a of joint ``joint`` (module docstring)."""
     if d.gain_step <= 0.0:
         return 1.0
@@ -120,7 +120,7 @@ def batch_step(learn, adp, e, dt):
         if learn.samples[j] * dt < d.window_s:
             continue
         if _solve(learn, w, j):
-            step = min(d.rate, 1.0) * _gain_change(d, w, learn.solution, j)
+            step = min(d.rate, 1.0) * gain_step_fraction(d, w, learn.solution, j)
             for k in range(8):
                 if d.unit_joint[k] == j:
                     w[k] += step * (learn.solution[k] - w[k])

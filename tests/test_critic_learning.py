@@ -92,6 +92,29 @@ def test_policy_iteration_reaches_the_optimum_on_the_model():
     assert _error(w, opt) < 1e-3
 
 
+def test_gain_map_and_trust_region():
+    """The gain map gives each joint's PD gains over w*'s (1 at w*, k at k w*); the trust
+    region scales a window's step so that the gains change by at most gain_step of their
+    size, and leaves a small step whole."""
+    from controllers.critic_batch import gain_step_fraction
+    from controllers.critic_start import learning_design, policy_gain_map
+
+    d = design_critic(cross_units=True)
+    opt = optimal_weights(d)
+    g = policy_gain_map(d, opt)
+    for k in (1.0, 0.2):
+        for j in (1, 2):
+            own = np.abs(d.directions[:, [j, 3 + j]]).sum(axis=1) > 0
+            assert (k * opt[own, None] * g[own]).sum(axis=0) == pytest.approx([k, k])
+    ld = learning_design(d.directions, opt, np.array([True, False, False]), gain_map=g)
+    w = 0.2 * opt
+    assert gain_step_fraction(ld, w, 0.21 * opt, 1) == 1.0
+    a = gain_step_fraction(ld, w, 5.0 * opt, 1)  # gains 0.2 -> 5: 24x their size
+    assert a == pytest.approx(1.0 / 24.0)
+    ld0 = ld._replace(gain_step=0.0)
+    assert gain_step_fraction(ld0, w, 5.0 * opt, 1) == 1.0
+
+
 def test_short_plant_run_logs_the_learning():
     log = api.run("adp-learning", duration_s=6.0, critic_init="optimal").log
     t = log["t"]
