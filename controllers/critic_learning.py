@@ -31,21 +31,32 @@ linear in that joint's weights for the policy in force: c_j + w_j^T eta_j.
   span), and the next window's policy is its improvement: Kleinman's iteration, which
   converges to w* from any stabilising start (Vrabie and Lewis 2009 for the online form).
   A recursive least squares with forgetting mixes the data of successive policies and, in
-  trials here, wandered; the batch window does not.
+  trials here, wandered; the batch window does not. Each sample is weighted by 1 / |z|^4
+  (``normalise``) and each window's step is limited to a trust region on the policy's gains
+  (``gain_step``): :mod:`controllers.critic_batch`.
 
 Learning is paused (no data, no update on that joint) where it cannot be
 meaningful: before ``learn_from_s`` (2 s: the start transient, whose errors saturate the
-features), and where a learning cylinder's moment arm |J| is below ``pause_arm_m``
-(0.02 m: the joint cannot be driven near J = 0, hazard H3), where one of the joint's units is
-outside the features' quadratic range (|u_k'e| / c_k > ``quadratic_range`` = 0.5, where
-S(z) departs from z^2 by 2 %: a crossing's excursion is no policy evaluation), and while the
-joint's command mu_j is held at ``command_limit`` (30 rad/s^2: Kleinman's first steps from
-a weak policy are high-gain ones, which a crossing at 600 kg did not survive unbounded). A
-window whose scaled information matrix has a pivot below 1e-6 (too little excitation) is
-dropped. Joints run as velocity sources (joint 1, the motor, H12c) have a rate loop in place
-of the double integrator: their weights have nothing to learn and stay frozen (``learns``
-False). The weights are kept in a box of +-50 times their scale (a guard: they stay
-finite).
+features), and where a learning cylinder's moment arm |J| is below 2 ``pause_arm_m``
+(0.04 m: the joint cannot be driven near J = 0, hazard H3, and there the command is not
+the critic's policy, below), where one of the joint's units is outside the features'
+quadratic range (|u_k'e| / c_k > ``quadratic_range`` = 0.5, where S(z) departs from z^2 by
+2 %: a crossing's excursion is no policy evaluation), and while the joint's command mu_j is
+held at ``command_limit`` (off by default: the trust region keeps the early policies from
+being high-gain, which the bound of 30 rad/s^2 did before, and that bound let near-optimal
+policies diverge at 600 kg's crossings). A window whose scaled information matrix has a
+pivot below 1e-6 (too little excitation) is dropped. Joints run as velocity sources (joint
+1, the motor, H12c) have a rate loop in place of the double integrator: their weights have
+nothing to learn and stay frozen (``learns`` False). The weights are kept in a box of +-50
+times their scale (a guard: they stay finite).
+
+The crossing gain: the policy's share of the command on a learning joint falls from 1 at
+|J| = 2 ``pause_arm_m`` to ``crossing_gain`` (0.5) at ``pause_arm_m`` and stays there
+closer to J = 0 (v = g mu + p). At 600 kg, right after joint 2's J = 0 crossing, the error
+grew with a 5 ms time constant under full-gain near-optimal policies (a divergence at 16.8
+or 29.35 s for half the random starts); with half the gain over that band every start
+passes. The residual e_P is that of the critic's policy mu (the Hamiltonian the fit uses),
+not of the reduced command.
 
 The probe: on each learning joint, p_j(t) = a / m sum_i sin(omega_i t + phi_ij) from
 ``learn_from_s`` to ``probe_end_s`` (faded in and out over 1 s, and out near J = 0), with
