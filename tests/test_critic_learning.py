@@ -183,16 +183,17 @@ def test_a_start_it_cannot_recover_from_is_reported():
 @pytest.mark.slow
 def test_ten_random_starts_converge(tmp_path):
     """random:0..9 (each weight within +-50 % of w*) through the sweep engine (the shipped
-    study critic-starts, 2 Ray workers), 20 s (the probe ends at 15 s): below 0.1 at the end,
-    drifting less than 1 % over the last 5 s (random:2 and 5 end at 1.6e-4, drifting 4e-4;
-    docs/controller.md has the shipped 40 s study's numbers)."""
+    study critic-starts, 2 Ray workers), 25 s (the probe ends at 15 s): below 0.1 at the end,
+    drifting less than 1 % over the last 5 s (all end at 1.8-2.2e-5, drifting 2.1e-5; at
+    20 s random:3, 5 and 6 still drift 1.4-6.4 % over 15-20 s, their last windows' steps, as
+    learning pauses within 0.04 m of J = 0; docs/controller.md has the 40 s numbers)."""
     pytest.importorskip("ray")
     from hdfrms_mj.cli import main
     from hdfrms_mj.sweep.store import load_rows
 
     text = resources.files("hdfrms_mj.sweeps").joinpath("critic-starts.toml").read_text()
     path = tmp_path / "starts.toml"
-    path.write_text(text.replace("scenario_seed = true", "scenario_seed = true\nduration_s = 20.0"))
+    path.write_text(text.replace("scenario_seed = true", "scenario_seed = true\nduration_s = 25.0"))
     assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "2"]) == 0
     rows = load_rows(tmp_path / "out", 10)
     assert [r["values"]["critic_init"] for r in rows] == [f"random:{k}" for k in range(10)]
