@@ -42,9 +42,9 @@ features), and where a learning cylinder's moment arm |J| is below 2 ``pause_arm
 the critic's policy, below), where one of the joint's units is outside the features'
 quadratic range (|u_k'e| / c_k > ``quadratic_range`` = 0.5, where S(z) departs from z^2 by
 2 %: a crossing's excursion is no policy evaluation), and while the joint's command mu_j is
-held at ``command_limit`` (off by default: the trust region keeps the early policies from
-being high-gain, which the bound of 30 rad/s^2 did before, and that bound let near-optimal
-policies diverge at 600 kg's crossings). A window whose scaled information matrix has a
+held at ``command_limit`` (60 rad/s^2, a safety limit: the trust region keeps the early
+policies from being high-gain, which a bound of 30 rad/s^2 did before, and that bound let
+near-optimal policies diverge at 600 kg's crossings). A window whose scaled information matrix has a
 pivot below 1e-6 (too little excitation) is dropped. Joints run as velocity sources (joint
 1, the motor, H12c) have a rate loop in place of the double integrator: their weights have
 nothing to learn and stay frozen (``learns`` False). The weights are kept in a box of +-50

@@ -58,7 +58,7 @@ LEARNING_OPTIONS = ("critic_init", "critic_law", "learning_rate", "probe_amplitu
 def learning_design(directions, optimum, velocity_source, law="ls", rate=None,
                     probe_amplitude=0.0, probe_end_s=0.0, probe_seed=0, window_s=3.0,
                     pause_arm_m=0.02, log_every=10, active=True, learn_from_s=2.0, edot="model",
-                    command_limit=math.inf, quadratic_range=0.5,
+                    command_limit=60.0, quadratic_range=0.5,
                     learn_coupling=True, gain_map=None, gain_step=1.0, normalise=True,
                     crossing_gain=0.5) -> LearningDesign:
     """The learning's constants, checked; a unit learns where its direction touches no
