@@ -327,20 +327,33 @@ def test_driver_killed_then_resume_skips_the_rows_written(reference, tmp_path, c
     assert sweep_main([str(path), "--out", str(out), "--resume"]) == 0
 
 
+def _kill_first_worker(out: Path, timeout_s: float, killed: dict) -> None:
+    """Once the first row is written, SIGKILL the Ray worker that wrote it (its pid is in
+    the row), which is then in its chunk's next run; the row goes into ``killed``."""
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        rows = sorted((out / "runs").glob("run-*.json")) if (out / "runs").is_dir() else []
+        if rows:
+            killed.update(json.loads(rows[0].read_text()))
+            os.kill(killed["pid"], signal.SIGKILL)
+            return
+        time.sleep(0.02)
+
+
 @needs_ray
 @pytest.mark.slow
 def test_worker_killed_the_sweep_completes_every_run_once(reference, tmp_path):
+    # on the shared local Ray, the sweep in this process: Ray starts a new worker and runs
+    # the killed worker's task again
     _, one = reference
     path = _file(tmp_path, SWEEP_24.format(chunk=6))  # 4 tasks of 6 runs
     out = tmp_path / "out"
-    proc = _start_sweep(path, out, "--workers", "2")
-    try:
-        first = json.loads(_wait_rows(out, 1, proc, timeout_s=120)[0].read_text())
-        os.kill(first["pid"], signal.SIGKILL)  # the worker, now in its chunk's next run
-        _, err = proc.communicate(timeout=180)
-    finally:
-        _end_group(proc)
-    assert proc.returncode == 0, err[-2000:]
+    first: dict = {}
+    killer = threading.Thread(target=_kill_first_worker, args=(out, 120, first), daemon=True)
+    killer.start()
+    assert sweep_main([str(path), "--out", str(out), "--workers", "2"]) == 0
+    killer.join()
+    assert first, "no row within 120 s"
     rows = _rows(out)
     assert [r["run_id"] for r in rows] == list(range(24))
     assert [_metrics(r) for r in rows] == [_metrics(r) for r in _rows(one)]
