@@ -33,25 +33,6 @@ def pytest_sessionstart(session):
                 print("numba warm-up failed:", err[-2000:])
 
 
-# Under pytest-xdist, the longest work first (the Ray group, then the longest tests and
-# groups, as measured: about 170, 40, 37, 30, 15 and 14 s here), so that the short tests fill
-# in at the end; xdist would otherwise queue the groups by their number of tests
-# (`--no-loadscope-reorder` in pyproject.toml keeps this order).
-LONGEST_FIRST = ("ray", "test_the_browser_shows_the_run_seeks_from_the_plot_and_shows_the_panel",
-                 "critic_learning_bounds", "critic_learning",
-                 "test_demo_writes_a_video_plots_and_metrics",
-                 "test_validate_command_writes_every_record")
-
-
-def pytest_collection_modifyitems(items):
-    def rank(item) -> int:
-        group = item.get_closest_marker("xdist_group")
-        name = group.args[0] if group else item.originalname
-        return LONGEST_FIRST.index(name) if name in LONGEST_FIRST else len(LONGEST_FIRST)
-
-    items.sort(key=rank)  # stable: each module's own order is kept
-
-
 @pytest.fixture(scope="session")
 def paper():
     from hdfrms_mj.params import load_preset
