@@ -165,6 +165,11 @@ CASES = {
     "physical-payload-step": lambda: _run(_payload_step("physical", "feasible")),
     "pid-physical": lambda: _run(_scenario("nominal-300kg", 0.3, fidelity="physical",
                                            preset="feasible"), controller="pid"),
+    # the critic learning (ls, probe, trust region, crossing gain): 6 s hold the first
+    # windows' updates of joints 2 and 3 (at about 5.4 and 5.9 s)
+    "adp-learning": lambda: _run(_scenario("adp-learning", 6.0)),
+    "adp-learning-physical": lambda: _run(_scenario("adp-learning", 6.0, fidelity="physical",
+                                                    preset="feasible")),
     "amm-plant": _amm,
     "rig-boom": _rig,
     "batch-plant-physical": _batch,
