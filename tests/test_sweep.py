@@ -297,10 +297,13 @@ def _end_group(proc: subprocess.Popen) -> None:
 
 @needs_ray
 @pytest.mark.slow
-def test_driver_killed_then_resume_skips_the_rows_written(reference, tmp_path, capsys):
+def test_driver_killed_then_resume_skips_the_rows_written(reference, loopback_cluster,
+                                                          tmp_path, capsys):
+    # the killed driver on the loopback cluster (a driver of its own, no Ray instance of its
+    # own to start), the resumed one in this process on the local Ray
     path, one = reference
     out = tmp_path / "out"
-    proc = _start_sweep(path, out, "--workers", "2")
+    proc = _start_sweep(path, out, "--workers", "2", "--address", loopback_cluster)
     try:
         _wait_rows(out, 6, proc, timeout_s=120)
         os.kill(proc.pid, signal.SIGKILL)
@@ -407,40 +410,46 @@ def _free_ports(count: int) -> list[int]:
     return ports
 
 
-@needs_ray
-@pytest.mark.slow
-def test_a_cluster_of_two_nodes_on_loopback_runs_the_sweep(tmp_path):
+@pytest.fixture(scope="module")
+def loopback_cluster():
+    """A Ray cluster of two nodes of one CPU each on loopback (``ray start``, children of
+    this process), for the tests here: its address."""
+    pytest.importorskip("ray")
     (port,) = _free_ports(1)
-    path = _file(tmp_path, SWEEP_24.format(chunk=1).replace("repeats = 4", "repeats = 1"))
     # the cluster's own session folder (short: Ray's socket paths are limited to 107 bytes),
     # so that the machine's default /tmp/ray is left alone
     temp = tempfile.mkdtemp(prefix="hdfrms-ray-", dir="/tmp")
-    nodes, done = [], {}
+    nodes = []
     try:
-        # no Ray Client server: it binds the machine's own non-loopback address, and this
-        # test keeps all its traffic on loopback (ray:// is supported, not tested here)
+        # no Ray Client server: it binds the machine's own non-loopback address, and these
+        # tests keep all their traffic on loopback (ray:// is supported, not tested here)
         nodes.append(_Node("--head", "--port", str(port), "--include-dashboard", "false",
                            "--temp-dir", temp))
         nodes[0].wait_started(90)
         nodes.append(_Node("--address", f"127.0.0.1:{port}", "--temp-dir", temp))
         nodes[1].wait_started(90)
-        for name, address in (("gcs", f"127.0.0.1:{port}"),):
-            done[name] = subprocess.run(
-                [sys.executable, "-m", "hdfrms_mj.cli", "sweep", str(path), "--out",
-                 str(tmp_path / name), "--address", address, "--workers", "2"],
-                cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=240)
+        yield f"127.0.0.1:{port}"
     finally:
         for node in reversed(nodes):
             node.stop()
         shutil.rmtree(temp, ignore_errors=True)
-    for name, proc in done.items():
-        assert proc.returncode == 0, proc.stderr[-2000:]
-        assert "on 2 workers (cluster " in proc.stdout
-        rows = _rows(tmp_path / name)
-        assert [r["run_id"] for r in rows] == list(range(6))
-        assert {r["status"] for r in rows} == {"ok"}
-        assert len({r["node_id"] for r in rows}) == 2, name  # both nodes ran tasks
-        assert all(math.isfinite(r["metrics"]["rmse"][0]) for r in rows)
+
+
+@needs_ray
+@pytest.mark.slow
+def test_a_cluster_of_two_nodes_on_loopback_runs_the_sweep(tmp_path, loopback_cluster):
+    path = _file(tmp_path, SWEEP_24.format(chunk=1).replace("repeats = 4", "repeats = 1"))
+    proc = subprocess.run(
+        [sys.executable, "-m", "hdfrms_mj.cli", "sweep", str(path), "--out",
+         str(tmp_path / "gcs"), "--address", loopback_cluster, "--workers", "2"],
+        cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "on 2 workers (cluster " in proc.stdout
+    rows = _rows(tmp_path / "gcs")
+    assert [r["run_id"] for r in rows] == list(range(6))
+    assert {r["status"] for r in rows} == {"ok"}
+    assert len({r["node_id"] for r in rows}) == 2  # both nodes ran tasks
+    assert all(math.isfinite(r["metrics"]["rmse"][0]) for r in rows)
 
 
 def test_a_run_alone_reports_its_own_failure_as_a_row():
