@@ -252,8 +252,12 @@ def test_the_browser_shows_the_run_seeks_from_the_plot_and_shows_the_panel(short
         assert "403 Forbidden" in driver.find_element("tag name", "body").text
         driver.get(url)
         # the page's own requests (scripts, WASM, model, WebSockets) carry the cookie
-        cookie = driver.get_cookie(f"hdfrms_view_{_port(url)}")
-        assert cookie and cookie["value"] == url.split("token=")[1]
+        # (read until it shows: a loaded machine has been seen to return from get() first)
+        cookie, deadline = None, time.monotonic() + 15
+        while cookie is None and time.monotonic() < deadline:
+            cookie = driver.get_cookie(f"hdfrms_view_{_port(url)}")
+            time.sleep(0 if cookie else 0.2)
+        assert cookie and cookie["value"] == url.split("token=")[1], "no cookie within 15 s"
         assert cookie["httpOnly"] and cookie["sameSite"] == "Strict"
         w, h = driver.execute_script("return [window.innerWidth, window.innerHeight]")
         # The 3D view: right of Studio's Options pane, above our panel (placed at 0.58 h).
