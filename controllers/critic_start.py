@@ -69,12 +69,15 @@ def learning_design(directions, optimum, velocity_source, law="ls", rate=None,
         raise HdfrmsError(f"critic_law '{law}' must be one of {', '.join(LAWS)}")
     rate = DEFAULT_RATE[law] if rate is None else rate
     for key, val in (("learning_rate", rate), ("probe_amplitude", probe_amplitude),
-                     ("probe_end_s", probe_end_s), ("pause_arm_m", pause_arm_m)):
+                     ("probe_end_s", probe_end_s), ("pause_arm_m", pause_arm_m),
+                     ("gain_step", gain_step)):
         if isinstance(val, bool) or not isinstance(val, int | float) or not math.isfinite(val) \
                 or val < 0:
             raise HdfrmsError(f"{key} = {val!r} must be a non-negative number")
     if not window_s > 0:
         raise HdfrmsError(f"window_s = {window_s!r} must be positive (s)")
+    if not 0.0 < crossing_gain <= 1.0:
+        raise HdfrmsError(f"crossing_gain = {crossing_gain!r} must be in (0, 1]")
     source = np.asarray(velocity_source, bool)
     touches = np.abs(np.asarray(directions)) > 0
     frozen = (touches[:, :3] & source).any(axis=1) | (touches[:, 3:] & source).any(axis=1)

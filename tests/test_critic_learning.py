@@ -92,6 +92,17 @@ def test_policy_iteration_reaches_the_optimum_on_the_model():
     assert _error(w, opt) < 1e-3
 
 
+@pytest.mark.parametrize("kw,message", [({"gain_step": -1.0}, "gain_step = -1.0 must be"),
+                                        ({"crossing_gain": 0.0}, "crossing_gain = 0.0 must be"),
+                                        ({"crossing_gain": 1.5}, "crossing_gain = 1.5 must be")])
+def test_learning_guards_are_checked(kw, message):
+    from controllers.critic_start import learning_design
+
+    d = design_critic(cross_units=True)
+    with pytest.raises(HdfrmsError, match=message):
+        learning_design(d.directions, optimal_weights(d), np.array([True, False, False]), **kw)
+
+
 def test_gain_map_and_trust_region():
     """The gain map gives each joint's PD gains over w*'s (1 at w*, k at k w*); the trust
     region scales a window's step so that the gains change by at most gain_step of their
