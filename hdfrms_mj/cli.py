@@ -29,6 +29,7 @@ from hdfrms_mj.arguments import (
     steps,
     xml_file,
 )
+from hdfrms_mj.baselines_cli import TASKS, add_baselines_parser
 from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.outputs.files import check_output_dir
 from hdfrms_mj.outputs.progress import ProgressBars
@@ -402,10 +403,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the Gymnasium suite instead: agent steps/s of one env and make_vec K = "
                         "2, 16, 64 beside the bare physics")
     p.add_argument("--task", default="track", help="the suite task for --suite (default track)",
-                   choices=["track", "track_payload_change", "suppress_vibration", "reach"])
+                   choices=TASKS)
     p.set_defaults(func=cmd_bench)
-
-    from hdfrms_mj.suite.cli import add_baselines_parser
 
     add_baselines_parser(sub)
 

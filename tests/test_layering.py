@@ -39,3 +39,14 @@ def test_no_design_or_control_module_reads_the_plants_parameter_layout():
             if isinstance(node, ast.ImportFrom) and node.module == "hdfrms_mj.plant.actuators":
                 offenders += [f"{path.name}: {a.name}" for a in node.names]
     assert offenders == []
+
+
+def test_the_command_line_builds_its_arguments_without_the_simulation_stack():
+    """`hdfrms --help` and every argument error answer at once: the CLI's module loads neither
+    MuJoCo, dm_control, numba nor the suite (each command imports what it runs)."""
+    code = ("import json, sys\nimport hdfrms_mj.cli as c\nc.build_parser()\n"
+            "print(json.dumps(sorted(sys.modules)))\n")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, check=True).stdout
+    heavy = ("mujoco", "dm_control", "numba", "scipy", "hdfrms_mj.suite")
+    assert [m for m in json.loads(out) if m.startswith(heavy)] == []

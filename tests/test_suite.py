@@ -219,3 +219,9 @@ def test_physics_survives_pickling():
     env.physics.step(30)
     clone.step(30)
     assert _state(clone) == _state(env.physics)
+
+
+def test_the_command_lines_task_list_is_the_suites():
+    from hdfrms_mj.baselines_cli import TASKS as CLI_TASKS
+
+    assert CLI_TASKS == suite.TASKS

@@ -1,5 +1,8 @@
 """``hdfrms baselines``: the suite's baseline table, its arguments (registered by
-hdfrms_mj.cli; the table itself is :func:`hdfrms_mj.suite.baselines.report`)."""
+hdfrms_mj.cli; the table itself is :func:`hdfrms_mj.suite.baselines.report`).
+
+Outside the suite package on purpose: importing ``hdfrms_mj.suite`` loads dm_control and the
+arm's model (about 2 s), which every ``hdfrms`` command would pay to build its arguments."""
 
 from __future__ import annotations
 
