@@ -193,7 +193,9 @@ def composite_step_function(t, first, theta, theta_dot, actuator_force, hinge_an
             * state.slow.actuators.flow_gain[j] * state.vibration.current[j] \
             / state.slow.actuators.leakage[j]
     if state.servo.physical:
-        state.servo.pressure[:, :] = chamber_pressures
+        for j in range(3):  # (element-wise: a 2-D slice copy compiles numba's shape-error
+            for k in range(2):  # message, 6 s of a cold start)
+                state.servo.pressure[j, k] = chamber_pressures[j, k]
         physical_servo_step(state.servo, state.target, actuator_force, state.slow,
                             state.vibration.current, theta, theta_dot, state.dt, first)
     else:
@@ -211,9 +213,6 @@ def composite_step_function(t, first, theta, theta_dot, actuator_force, hinge_an
         total = i_s2 + i_f2 + i_f1
         state.current[j] = total
         state.last_current[j] = total
-
-
-composite_step = njit(cache=True)(composite_step_function)
 
 
 class CompositeController:
@@ -270,6 +269,7 @@ class CompositeController:
         self.diagnostics = np.zeros((3, 3))  # rows: tau_d (N m), F target, F measured
         self.last_current = np.zeros(3)
         self.failed_designs: list[FailedDesign] = []
+        self._compiled = None
         self.reset()
 
     # ---- design (pure) -----------------------------------------------------------------------
@@ -304,7 +304,9 @@ class CompositeController:
     def compiled(self) -> tuple[CompiledStep, CompositeState]:
         """(step, state): the compiled step (:mod:`controllers.compiled`) and the state it
         writes its current, parts, modal estimate and diagnostics into."""
-        return compiled_step(composite_step_function, composite_step, self.state), self.state
+        if self._compiled is None or self._compiled[1] is not self.state:  # (a new reset)
+            self._compiled = compiled_step(composite_step_function, self.state), self.state
+        return self._compiled
 
     def extra_log(self, rows: int) -> dict:
         """The learning's log arrays of ``rows`` rows (``probe_current``,
@@ -391,7 +393,8 @@ class CompositeController:
             if m.chamber_pressures.shape != (3, 2):
                 raise HdfrmsError("the physical servo needs the chamber pressures (3, 2) Pa "
                                   "in the measurement (physical fidelity)")
-        composite_step(t, first, m.theta, m.theta_dot, m.actuator_force, m.hinge_angles,
-                       m.hinge_rates, m.chamber_pressures, self.state)
+        step, state = self.compiled()
+        step.jitted(t, first, m.theta, m.theta_dot, m.actuator_force, m.hinge_angles,
+                    m.hinge_rates, m.chamber_pressures, state)
         self._steps += 1
         return self.current

@@ -2,17 +2,19 @@ import os
 import subprocess
 import sys
 
-import golden  # noqa: F401  (first: it pins OpenBLAS's and numpy's code paths, see golden.PINS)
+import golden  # (first: it pins OpenBLAS's and numpy's code paths, see golden.PINS)
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
-# the warm-up's two halves, run side by side: the fused loop's first case compiles its
-# kernels (about 45 s on a cold checkout here), the second half the general path's and the
-# rest (most of its kernels are the fused case's too, compiled again there)
-WARM_UP = ('golden.compute(["paper-600kg-fused"])',
-           'golden.compute([n for n in golden.CASES if n != "paper-600kg-fused"])')
+# the warm-up's two halves, run side by side, split where they share the fewest kernels (a
+# kernel both need is compiled in both): the closed loops (fused, general, the AMM plant and
+# the rig: about 33 s on a cold checkout here) and the plant stepped from Python (the suite
+# and the batch: about 18 s)
+_PYTHON_STEPPED = [n for n in golden.CASES if n.startswith("suite-") or n.startswith("batch-")]
+WARM_UP = (f"golden.compute([n for n in golden.CASES if n not in {_PYTHON_STEPPED!r}])",
+           f"golden.compute({_PYTHON_STEPPED!r})")
 
 
 @pytest.hookimpl(tryfirst=True)
