@@ -213,7 +213,8 @@ def _browser():
     for arg in ("--headless=new", "--no-sandbox", "--disable-gpu",
                 "--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--no-first-run",
                 "--disable-background-networking", "--disable-component-update",
-                "--disable-sync", "--window-size=1000,700"):
+                "--disable-sync", "--window-size=1000,700",
+                f"--force-device-scale-factor={SCALE}"):
         opts.add_argument(arg)
     return webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
 
@@ -237,6 +238,11 @@ def _changed(a: np.ndarray, b: np.ndarray) -> float:
 
 
 PAYLOAD_RED = (200, 20, 20)
+# Chromium renders at half resolution (software WebGL: a screenshot of the live 3D view takes
+# 2 s so, 7 s at full size); the payload's sphere then covers about 20 pixels at the first
+# frame, 50 after the seek
+SCALE = 0.5
+RED_PIXELS = 8
 TRACE_COLOURS = ((76, 114, 176), (221, 132, 82), (85, 168, 104))  # ImPlot's first three
 
 
@@ -261,15 +267,16 @@ def test_the_browser_shows_the_run_seeks_from_the_plot_and_shows_the_panel(short
         assert cookie["httpOnly"] and cookie["sameSite"] == "Strict"
         w, h = driver.execute_script("return [window.innerWidth, window.innerHeight]")
         # The 3D view: right of Studio's Options pane, above our panel (placed at 0.58 h).
-        def view_of(image):
-            return image[int(0.06 * h):int(0.56 * h), int(0.2 * w):int(0.95 * w)]
+        def view_of(image):  # (fractions of the image: SCALE device pixels per CSS pixel)
+            ih, iw = image.shape[:2]
+            return image[int(0.06 * ih):int(0.56 * ih), int(0.2 * iw):int(0.95 * iw)]
 
         # Wait for a rendered, non-blank and settled 3D view of the first frame.
         previous, first = None, None
         while time.monotonic() - started < 75:
             image = _shot(driver)
             view = view_of(image)
-            rendered = view.std() > 10 and _near(view, PAYLOAD_RED) > 30
+            rendered = view.std() > 10 and _near(view, PAYLOAD_RED) > RED_PIXELS
             # settled: Filament's dithering aside, no pixel moved since the last shot
             if rendered and previous is not None and _changed(view, previous) < 1e-3:
                 first = image
@@ -278,7 +285,8 @@ def test_the_browser_shows_the_run_seeks_from_the_plot_and_shows_the_panel(short
             time.sleep(1.0)
         assert first is not None, "no rendered, settled 3D view within 75 s"
 
-        panel = first[int(0.6 * h):int(0.88 * h), int(0.2 * w):int(0.8 * w)]
+        ih, iw = first.shape[:2]
+        panel = first[int(0.6 * ih):int(0.88 * ih), int(0.2 * iw):int(0.8 * iw)]
         for colour in TRACE_COLOURS:  # the three joint-error traces
             assert _near(panel, colour, 30) > 20, colour
 
@@ -297,7 +305,7 @@ def test_the_browser_shows_the_run_seeks_from_the_plot_and_shows_the_panel(short
                 break
             time.sleep(1.0)
         assert changed is not None, "the 3D view did not change after seeking"
-        assert _near(view_of(changed), PAYLOAD_RED) > 30  # still the arm, moved
+        assert _near(view_of(changed), PAYLOAD_RED) > RED_PIXELS  # still the arm, moved
     finally:
         if driver is not None:
             driver.quit()
