@@ -16,6 +16,7 @@ rigid rotation about the pin) is not returned. The plant needs them for the hing
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -62,6 +63,13 @@ def eigenvalues(
     inertia_ratio : float
         eta = J_tip / (rho L^3).
     """
+    return np.array(_roots(boundary, float(mass_ratio), float(inertia_ratio), int(count)))
+
+
+@functools.lru_cache(maxsize=512)
+def _roots(boundary: str, mass_ratio: float, inertia_ratio: float, count: int) -> tuple:
+    """:func:`eigenvalues`, remembered: each plant and each controller design asks for the same
+    few (a scan of 4000 points per root in Python, 35 ms a call)."""
     f = _frequency_function(boundary, mass_ratio, inertia_ratio)
     grid = np.linspace(1e-3, 4.0 * count + 6.0, 4000 * count)
     values = np.array([f(x) for x in grid])
@@ -77,7 +85,7 @@ def eigenvalues(
     roots = [r for r in roots if r > 0.1]
     if len(roots) < count:
         raise RuntimeError("frequency equation: fewer roots than asked for")
-    return np.array(roots[:count])
+    return tuple(roots[:count])
 
 
 def omega(length_m: float, density_kg_m: float, bending_stiffness_nm2: float, boundary: str,
