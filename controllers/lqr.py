@@ -33,8 +33,11 @@ class LQRDesign:
 def _lyapunov(a, w) -> np.ndarray:
     """P with a^T P + P a = -w, by the Kronecker form (small n: 16 unknowns for the SFS)."""
     n = a.shape[0]
-    eye = np.eye(n)
-    op = np.kron(eye, a.T) + np.kron(a.T, eye)
+    eye, at = np.eye(n), a.T
+    # kron(eye, a^T) + kron(a^T, eye), entry for entry (the same products and sums: the same
+    # bits), in one broadcast: np.kron costs 40 us a call, four per rescheduled design
+    op = (eye[:, None, :, None] * at[None, :, None, :]
+          + at[:, None, :, None] * eye[None, :, None, :]).reshape(n * n, n * n)
     return np.linalg.solve(op, -w.reshape(-1)).reshape(n, n)
 
 
