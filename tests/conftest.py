@@ -35,6 +35,17 @@ def pytest_sessionstart(session):
                 print("numba warm-up failed:", err[-2000:])
 
 
+def pytest_collection_modifyitems(items):
+    """One xdist_group per test: pytest-xdist runs a test with two group marks (a module's and
+    its own) in a third group of their joined names, not in either."""
+    for item in items:
+        names = {str(m.args[0] if m.args else m.kwargs.get("name", "default"))
+                 for m in item.iter_markers("xdist_group")}
+        if len(names) > 1:
+            raise pytest.UsageError(f"{item.nodeid} has the xdist groups {sorted(names)}: "
+                                    "give it one")
+
+
 @pytest.fixture(scope="session")
 def paper():
     from hdfrms_mj.params import load_preset

@@ -10,6 +10,7 @@ from importlib import resources
 
 import numpy as np
 import pytest
+from numba import njit
 
 from controllers.adp import PAPER_W0, critic_value, design_critic, optimal_weights
 from controllers.composite import CompositeConfig, CompositeController
@@ -21,7 +22,9 @@ from hdfrms_mj.params import load_preset
 from hdfrms_mj.runs.learning import learning_study, run_metrics, start_sweep
 from hdfrms_mj.runs.scenarios import load_scenario
 
-pytestmark = pytest.mark.xdist_group("critic_learning")  # module fixtures once
+# the tests of the module fixture `study` share a worker (it runs once); xdist joins two
+# group marks into a third group, so the Ray test below carries only its own
+ONE_STUDY = pytest.mark.xdist_group("critic_learning")
 
 UNITS = np.array([0, 0, 1, 1, 1, 1, 1, 1], bool)  # joint 1 (velocity source) does not learn
 
@@ -71,14 +74,21 @@ def _double_integrator(init, seconds, rate=1.0):
     ctl = CompositeController(load_preset("paper"), 0.0, 10, cfg)
     st = ctl.state
     theta = np.array([0.0, 0.9, 0.5])  # |J| well away from 0
-    e, v, dt = np.array([0.0, 0.02, -0.02, 0.0, 0.0, 0.0]), np.zeros(3), 1e-4
-    zero = np.zeros(3)
-    for n in range(int(seconds / dt)):
-        t = n * dt
-        learning_step(st.learning, st.adp, st.slow, theta, e, zero, zero, t, dt, v)
-        e[3:] += dt * (v + 0.3 * np.sin(2 * t))
-        e[:3] += dt * e[3:]
+    e = np.array([0.0, 0.02, -0.02, 0.0, 0.0, 0.0])
+    _integrate(st.learning, st.adp, st.slow, theta, e, int(seconds / 1e-4), 1e-4)
     return ctl.critic_weights.copy(), optimal_weights(ctl.critic)
+
+
+@njit(cache=True)
+def _integrate(learning, adp, slow, theta, e, steps, dt):
+    """``steps`` semi-implicit Euler steps of the errors e (6,) under the learning's command."""
+    v, zero = np.zeros(3), np.zeros(3)
+    for n in range(steps):
+        t = n * dt
+        learning_step(learning, adp, slow, theta, e, zero, zero, t, dt, v)
+        for j in range(3):
+            e[3 + j] += dt * (v[j] + 0.3 * np.sin(2 * t))
+            e[j] += dt * e[3 + j]
 
 
 @pytest.mark.slow
@@ -159,6 +169,7 @@ def study():
 
 
 @pytest.mark.slow
+@ONE_STUDY
 def test_adp_learning_converges(study):
     m = study["metrics"]
     learn, frozen, optimal = m["learning"], m["frozen"], m["optimal"]
@@ -175,6 +186,7 @@ def test_adp_learning_converges(study):
 
 
 @pytest.mark.slow
+@ONE_STUDY
 def test_log_keeps_weights_and_probe(study):
     log = study["logs"]["learning"]
     t = log["t"]
@@ -192,7 +204,7 @@ def test_a_start_it_cannot_recover_from_is_reported():
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("ray")  # the closest group mark wins: the Ray tests' process,
+@pytest.mark.xdist_group("ray")  # the Ray tests' process,
 @pytest.mark.usefixtures("local_ray")  # and its Ray
 def test_ten_random_starts_converge(tmp_path):
     """random:0..9 (each weight within +-50 % of w*) through the sweep engine (the shipped
