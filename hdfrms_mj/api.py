@@ -314,10 +314,13 @@ def learning_study(scenario: str | os.PathLike | Scenario = "adp-learning", *,
 
 
 def table4(*, progress: Progress | None = None, fused: bool = True,
-           fidelity: str | None = None, preset: str | None = None) -> Table4:
+           fidelity: str | None = None, preset: str | None = None,
+           duration_s: float | None = None) -> Table4:
     """The six Table 4 cases (with uncertainties), ours beside the paper's (``hdfrms table4``),
     as shipped or in ``fidelity`` on ``preset`` (``fidelity="physical", preset="feasible"``:
-    the plant a hydraulics engineer would believe).
+    the plant a hydraulics engineer would believe). ``duration_s`` cuts every case short (a
+    quick look: the paper's values are of the whole 10 s; the steady window still starts at
+    3 s, so it must be longer than that).
 
     Returns
     -------
@@ -325,7 +328,7 @@ def table4(*, progress: Progress | None = None, fused: bool = True,
         ``.metrics`` per case (whole run and from 3 s), ``.paper`` (the paper's values),
         ``.as_dict()`` (the JSON of ``hdfrms table4 --json``), ``.save(path)``.
     """
-    return table4_runs(progress, fused, fidelity, preset)
+    return table4_runs(progress, fused, fidelity, preset, duration_s)
 
 
 def load_log(path: str | os.PathLike) -> dict:

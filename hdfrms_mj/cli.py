@@ -116,7 +116,8 @@ def cmd_table4(args) -> int:
     from hdfrms_mj.outputs.reports import table4_text
 
     with ProgressBars() as bars:
-        table = api.table4(progress=bars, fidelity=args.fidelity, preset=args.preset)
+        table = api.table4(progress=bars, fidelity=args.fidelity, preset=args.preset,
+                           duration_s=args.duration)
     print(table4_text(table.as_dict()))
     if args.json:
         table.save(args.json)
@@ -390,6 +391,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fidelity", choices=FIDELITIES,
                    help="hydraulic fidelity of every case (default: the cases', paper)")
     _preset(p, None)
+    p.add_argument("--duration", type=duration,
+                   help="cut every case to this many seconds, past 6 (payload-ramp ends its ramp "
+                        "there; default: 10 s, as the paper's values)")
     p.add_argument("--json", type=json_file, help="write the numbers to this file")
     p.set_defaults(func=cmd_table4)
 

@@ -173,11 +173,13 @@ def test_demo_writes_a_video_plots_and_metrics(tmp_path):
 @pytest.mark.xdist_group("ray")  # table4 runs through the sweep engine: one Ray at a time
 @pytest.mark.usefixtures("local_ray")
 def test_table4_reports_both_windows_beside_the_paper(tmp_path, capsys):
+    # 6.5 s of each case's 10 s (payload-ramp's ramp ends at 6 s, payload-drop-6s drops there)
     out = tmp_path / "t4.json"
-    assert main(["table4", "--json", str(out)]) == 0
+    assert main(["table4", "--duration", "6.5", "--json", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "(1.29e-03)" in text and "definitions" in text
+    assert "(1.29e-03)" in text and "definitions" in text and "cut to 6.5 s" in text
     data = json.loads(out.read_text())
+    assert data["duration_s"] == 6.5
     assert data["cases"] == ["uncertain-0kg", "uncertain-300kg", "uncertain-600kg",
                              "payload-ramp", "payload-drop-2s", "payload-drop-6s"]
     for case in data["cases"]:
@@ -185,6 +187,9 @@ def test_table4_reports_both_windows_beside_the_paper(tmp_path, capsys):
             values = data["ours"][case][key]
             assert len(values) == 3 and all(np.isfinite(v) for v in values)
     assert np.array(data["paper"]["rmse"]).shape == (3, 6)
+    # no steady window in 3 s: refused before anything runs
+    assert main(["table4", "--duration", "3"]) == 2
+    assert "must exceed the steady window's start, 3 s" in capsys.readouterr().err
 
 
 @pytest.mark.slow  # every N and fidelity, the batch and the rig: about 10 s

@@ -59,6 +59,9 @@ def table4_text(table: dict) -> str:
     plant = ", ".join(f"{k} {table[k]}" for k in ("fidelity", "preset") if k in table)
     lines = ["Table 4, with uncertainties: ours, whole run|from 3 s, (the paper's)"]
     lines += [f"every case in {plant}"] if plant else []
+    if "duration_s" in table:
+        lines.append(f"every case cut to {table['duration_s']:g} s (the paper's values are of "
+                     "the whole 10 s)")
     lines.append("definitions: RMSE = sqrt(mean e^2) rad, ISE = int e^2 dt rad^2 s, IAE = "
                  "int |e| dt rad s (H11)")
     lines.append(f"\n{'':7}" + "".join(f"{f'joint {j + 1}':>29}" for j in range(3)))

@@ -17,9 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from hdfrms_mj.errors import DivergenceError
+from hdfrms_mj import inputs
+from hdfrms_mj.errors import DivergenceError, HdfrmsError
 from hdfrms_mj.runs.execute import high_frequency_current, run_scenario
-from hdfrms_mj.runs.metrics import PAPER_TABLE4, TABLE4_CASES
+from hdfrms_mj.runs.metrics import PAPER_TABLE4, STEADY_FROM_S, TABLE4_CASES
 from hdfrms_mj.runs.scenarios import Scenario, load_scenario
 
 Progress = Callable[[str, float, float], None]
@@ -133,19 +134,20 @@ class Table4:
     paper: dict
     fidelity: str | None = None  # None: each case's own (paper fidelity, paper preset)
     preset: str | None = None
+    duration_s: float | None = None  # None: each case's own (10 s)
 
     def as_dict(self) -> dict:
         """What ``hdfrms table4 --json`` writes: cases, paper, ours (per case: rmse, ise,
         iae, their ``_steady`` values from 3 s, settling_time_s; in physical fidelity also
         the peak current, the clipped and pressure-limited fractions), the definitions, and
-        the fidelity and preset where they were chosen."""
+        the fidelity, preset and duration where they were chosen."""
         keys = TABLE4_KEYS + (PHYSICAL_KEYS if self.fidelity == "physical" else ())
         out = {"cases": list(self.cases), "paper": self.paper,
                "ours": {case: {k: self.metrics[case].get(k) for k in keys}
                         for case in self.cases},
                "definitions": TABLE4_DEFINITIONS}
-        out.update({k: v for k, v in (("fidelity", self.fidelity), ("preset", self.preset))
-                    if v is not None})
+        out.update({k: v for k, v in (("fidelity", self.fidelity), ("preset", self.preset),
+                                      ("duration_s", self.duration_s)) if v is not None})
         return out
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -216,20 +218,26 @@ def switching_comparison(base: RunResult, progress: Progress | None = None) -> C
 
 
 def table4_runs(progress: Progress | None = None, fused: bool = True,
-                fidelity: str | None = None, preset: str | None = None) -> Table4:
+                fidelity: str | None = None, preset: str | None = None,
+                duration_s: float | None = None) -> Table4:
     """Run the six Table 4 cases (``TABLE4_CASES``) as shipped, or in ``fidelity`` on
-    ``preset``: through the sweep engine (one Ray task a case on a local instance when Ray
-    is installed; the same runs one after the other in this process when it is not), or,
-    with ``fused=False``, here through the general loop."""
+    ``preset`` or for ``duration_s``: through the sweep engine (one Ray task a case on a local
+    instance when Ray is installed; the same runs one after the other in this process when it
+    is not), or, with ``fused=False``, here through the general loop."""
+    if duration_s is not None:
+        duration_s = inputs.duration_s(duration_s, "table4 duration_s")
+        if duration_s <= STEADY_FROM_S:
+            raise HdfrmsError(f"table4 duration_s = {duration_s:g} s must exceed the steady "
+                              f"window's start, {STEADY_FROM_S:g} s")
     if fused:
         from hdfrms_mj.sweep.cases import run_cases
 
         metrics = run_cases(TABLE4_CASES, progress=progress is not None, fidelity=fidelity,
-                            preset=preset)
+                            preset=preset, duration_s=duration_s)
     else:
-        changes = {k: v for k, v in (("fidelity", fidelity), ("preset", preset))
-                   if v is not None}
+        changes = {k: v for k, v in (("fidelity", fidelity), ("preset", preset),
+                                     ("duration_s", duration_s)) if v is not None}
         metrics = {case: run_once(dataclasses.replace(load_scenario(case), **changes),
                                   fused=False, progress=progress).metrics
                    for case in TABLE4_CASES}
-    return Table4(TABLE4_CASES, metrics, PAPER_TABLE4, fidelity, preset)
+    return Table4(TABLE4_CASES, metrics, PAPER_TABLE4, fidelity, preset, duration_s)
