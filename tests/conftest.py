@@ -17,33 +17,62 @@ WARM_UP = (f"golden.compute([n for n in golden.CASES if n not in {_PYTHON_STEPPE
            f"golden.compute({_PYTHON_STEPPED!r})")
 
 
-@pytest.hookimpl(tryfirst=True)
+_WARMING: list = []  # the warm-up's processes, while they run
+
+
+@pytest.hookimpl(tryfirst=True)  # (before pytest-xdist starts the workers)
 def pytest_sessionstart(session):
-    """Under pytest-xdist, the controller compiles numba's cached kernels before the workers
-    start: every shipped path's short golden run (tests/golden.py), in two processes side by
-    side (numba writes each cache file whole, so they may race). Without it each worker, and
-    each CLI subprocess started before the cache is written, compiles the same kernels (about
-    40 s of CPU each on a cold checkout, as in CI)."""
+    """Under pytest-xdist, the controller compiles numba's cached kernels while the workers
+    start and collect, and holds the first test back until it is done
+    (:func:`pytest_xdist_node_collection_finished`): every shipped path's short golden run
+    (tests/golden.py), in two processes side by side (numba writes each cache file whole, so
+    they may race). Without it each worker, and each CLI subprocess started before the cache
+    is written, compiles the same kernels (about 40 s of CPU each on a cold checkout, as in
+    CI)."""
     if getattr(session.config.option, "numprocesses", None) and not hasattr(session.config,
                                                                              "workerinput"):
-        procs = [subprocess.Popen([sys.executable, "-c", f"import golden; {code}"],
-                                  cwd=os.path.dirname(__file__), stdout=subprocess.DEVNULL,
-                                  stderr=subprocess.PIPE, text=True) for code in WARM_UP]
-        for proc in procs:
-            _, err = proc.communicate(timeout=900)
-            if proc.returncode != 0:  # the tests themselves will say what is wrong
-                print("numba warm-up failed:", err[-2000:])
+        _WARMING.extend(subprocess.Popen([sys.executable, "-c", f"import golden; {code}"],
+                                         cwd=os.path.dirname(__file__),
+                                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                         text=True) for code in WARM_UP)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_node_collection_finished(node, ids):
+    """A worker has collected: on the controller, before any test is scheduled, the warm-up
+    ends (the first call waits for it)."""
+    del node, ids
+    while _WARMING:
+        proc = _WARMING.pop()
+        _, err = proc.communicate(timeout=900)
+        if proc.returncode != 0:  # the tests themselves will say what is wrong
+            print("numba warm-up failed:", err[-2000:])
+
+
+def pytest_sessionfinish(session):
+    """A session that ends before its workers collected (an error) stops the warm-up."""
+    del session
+    while _WARMING:
+        proc = _WARMING.pop()
+        proc.kill()
+        proc.communicate()
 
 
 def pytest_collection_modifyitems(items):
     """One xdist_group per test: pytest-xdist runs a test with two group marks (a module's and
-    its own) in a third group of their joined names, not in either."""
+    its own) in a third group of their joined names, not in either.
+
+    The slow tests outside groups run first: under ``--dist loadgroup`` the groups go out
+    first (most tests first), then single tests in collection order, so a long one collected
+    late (the browser's, 25 s) ran alone at the end while the other worker idled."""
     for item in items:
         names = {str(m.args[0] if m.args else m.kwargs.get("name", "default"))
                  for m in item.iter_markers("xdist_group")}
         if len(names) > 1:
             raise pytest.UsageError(f"{item.nodeid} has the xdist groups {sorted(names)}: "
                                     "give it one")
+    items.sort(key=lambda item: not (item.get_closest_marker("slow")
+                                     and not item.get_closest_marker("xdist_group")))
 
 
 @pytest.fixture(scope="session")
