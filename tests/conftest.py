@@ -17,45 +17,23 @@ WARM_UP = (f"golden.compute([n for n in golden.CASES if n not in {_PYTHON_STEPPE
            f"golden.compute({_PYTHON_STEPPED!r})")
 
 
-_WARMING: list = []  # the warm-up's processes, while they run
-
-
-@pytest.hookimpl(tryfirst=True)  # (before pytest-xdist starts the workers)
+@pytest.hookimpl(tryfirst=True)
 def pytest_sessionstart(session):
-    """Under pytest-xdist, the controller compiles numba's cached kernels while the workers
-    start and collect, and holds the first test back until it is done
-    (:func:`pytest_xdist_node_collection_finished`): every shipped path's short golden run
-    (tests/golden.py), in two processes side by side (numba writes each cache file whole, so
-    they may race). Without it each worker, and each CLI subprocess started before the cache
-    is written, compiles the same kernels (about 40 s of CPU each on a cold checkout, as in
-    CI)."""
+    """Under pytest-xdist, the controller compiles numba's cached kernels before the workers
+    start: every shipped path's short golden run (tests/golden.py), in two processes side by
+    side (numba writes each cache file whole, so they may race). Without it each worker, and
+    each CLI subprocess started before the cache is written, compiles the same kernels (about
+    40 s of CPU each on a cold checkout, as in CI). (Run while the workers collect instead, it
+    saved nothing measurable: their collection takes the idle core.)"""
     if getattr(session.config.option, "numprocesses", None) and not hasattr(session.config,
                                                                              "workerinput"):
-        _WARMING.extend(subprocess.Popen([sys.executable, "-c", f"import golden; {code}"],
-                                         cwd=os.path.dirname(__file__),
-                                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                         text=True) for code in WARM_UP)
-
-
-@pytest.hookimpl(optionalhook=True)
-def pytest_xdist_node_collection_finished(node, ids):
-    """A worker has collected: on the controller, before any test is scheduled, the warm-up
-    ends (the first call waits for it)."""
-    del node, ids
-    while _WARMING:
-        proc = _WARMING.pop()
-        _, err = proc.communicate(timeout=900)
-        if proc.returncode != 0:  # the tests themselves will say what is wrong
-            print("numba warm-up failed:", err[-2000:])
-
-
-def pytest_sessionfinish(session):
-    """A session that ends before its workers collected (an error) stops the warm-up."""
-    del session
-    while _WARMING:
-        proc = _WARMING.pop()
-        proc.kill()
-        proc.communicate()
+        procs = [subprocess.Popen([sys.executable, "-c", f"import golden; {code}"],
+                                  cwd=os.path.dirname(__file__), stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.PIPE, text=True) for code in WARM_UP]
+        for proc in procs:
+            _, err = proc.communicate(timeout=900)
+            if proc.returncode != 0:  # the tests themselves will say what is wrong
+                print("numba warm-up failed:", err[-2000:])
 
 
 def pytest_collection_modifyitems(items):
