@@ -274,6 +274,7 @@ def test_sac_training_smoke(tmp_path):
     assert "| sac |" in (tmp_path / "baselines.md").read_text()
 
 
+@pytest.mark.slow  # SB3's checker: about 2 s a task
 @pytest.mark.parametrize("env_id", IDS)
 def test_stable_baselines3_check_env(env_id):
     """SB3's checker passes; its one warning (float64 actions) is explained in docs/suite.md."""

@@ -166,6 +166,7 @@ def test_closed_valve_cylinder_rings_at_oil_column_frequency(paper):
     assert 2 * math.pi / period == pytest.approx(omega_h, rel=0.02)
 
 
+@pytest.mark.slow  # 2 s of steps from Python, each checked
 def test_physical_volume_balance_closes(feasible):
     """inflow - outflow = dV/dt + V dp/dt / beta per chamber and step, within 1e-6."""
     plant = Plant(feasible, "physical", 5, 300.0)
