@@ -89,9 +89,27 @@ def local_ray():
     """One local Ray instance of 2 workers for the in-process sweeps (the tests of the xdist
     group "ray" run in one process): the engine uses a Ray that its process already runs
     (:func:`hdfrms_mj.sweep.engine.session`), so a test does not pay Ray's start and its
-    workers' first imports, about 15 s each here. Stopped at the end of the session."""
+    workers' first imports, about 15 s each here. Stopped after the group's last test
+    (:func:`pytest_runtest_teardown`), or at the end of the session."""
     pytest.importorskip("ray", reason="Ray is not installed (pip install -e '.[sweep]')")
     from hdfrms_mj.sweep.engine import session
 
     with session(workers=2) as ray:
+        _LOCAL_RAY.append(ray)
         yield ray
+
+
+_LOCAL_RAY: list = []  # the module ray of a running local_ray
+
+
+def _group(item) -> str | None:
+    mark = item.get_closest_marker("xdist_group")
+    return None if mark is None else str(mark.args[0] if mark.args else mark.kwargs.get("name"))
+
+
+def pytest_runtest_teardown(item, nextitem):
+    """The local Ray stops after the last test of the group "ray" (the group's tests run one
+    after another in one process): idle, its processes take about 13 % of a core, 20 s of CPU
+    over the rest of a session here."""
+    if _LOCAL_RAY and _group(item) == "ray" and (nextitem is None or _group(nextitem) != "ray"):
+        _LOCAL_RAY.pop().shutdown()
