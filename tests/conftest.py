@@ -36,6 +36,12 @@ def pytest_sessionstart(session):
                 print("numba warm-up failed:", err[-2000:])
 
 
+def _groups(item) -> set:
+    """The names of the item's xdist_group marks (its own and its module's)."""
+    return {str(m.args[0] if m.args else m.kwargs.get("name", "default"))
+            for m in item.iter_markers("xdist_group")}
+
+
 def pytest_collection_modifyitems(items):
     """One xdist_group per test: pytest-xdist runs a test with two group marks (a module's and
     its own) in a third group of their joined names, not in either.
@@ -44,8 +50,7 @@ def pytest_collection_modifyitems(items):
     first (most tests first), then single tests in collection order, so a long one collected
     late (the browser's, 25 s) ran alone at the end while the other worker idled."""
     for item in items:
-        names = {str(m.args[0] if m.args else m.kwargs.get("name", "default"))
-                 for m in item.iter_markers("xdist_group")}
+        names = _groups(item)
         if len(names) > 1:
             raise pytest.UsageError(f"{item.nodeid} has the xdist groups {sorted(names)}: "
                                     "give it one")
@@ -103,8 +108,9 @@ _LOCAL_RAY: list = []  # the module ray of a running local_ray
 
 
 def _group(item) -> str | None:
-    mark = item.get_closest_marker("xdist_group")
-    return None if mark is None else str(mark.args[0] if mark.args else mark.kwargs.get("name"))
+    """The item's xdist group (one only: :func:`pytest_collection_modifyitems`)."""
+    names = _groups(item)
+    return names.pop() if names else None
 
 
 def pytest_runtest_teardown(item, nextitem):
