@@ -268,7 +268,8 @@ def cmd_rig(args) -> int:
     if ref is not None:
         print(f"  against the SciPy reference: angle {summary['max_angle_error_rad']:.2e} rad, "
               f"pressure {summary['max_pressure_error_pa'] / 1e3:.2f} kPa (max)")
-    print(f"  wrote {out / 'rig.npz'}, {out / 'rig.json'}, {out / 'rig.png'}")
+    written = [out / name for name in names] + ([args.json] if args.json else [])
+    print("  wrote " + ", ".join(str(p) for p in written))
     return 0
 
 

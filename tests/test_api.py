@@ -112,7 +112,7 @@ def test_scenarios_and_table4_layout():
     text = table4_text(table.as_dict())
     assert "1.00e-03|1.00e-03 (1.29e-03)" in text  # joint 1, no payload: ours | (paper's)
     assert max(len(line) for line in text.splitlines()) < 100
-    assert "(H11)." in text and "window from 3 s" in text  # why the whole run is ~40x
+    assert "(H11)." in text and "window from 3 s" in text  # why the whole run is 18-50x
     assert list(table.as_dict()) == ["cases", "paper", "ours", "definitions"]
 
 

@@ -286,3 +286,19 @@ def test_stable_baselines3_check_env(env_id):
     assert [str(w.message) for w in caught] == [
         "Your action space has dtype float64, we recommend using np.float32 to avoid cast "
         "errors."]
+
+
+@pytest.mark.slow
+def test_a_script_without_the_main_guard_gets_a_clear_error(tmp_path):
+    """make_vec's workers are spawned processes that import the main module: a script that
+    makes the vector env at module level (no ``if __name__ == "__main__":``) fails in its
+    workers, and the parent says what to do instead of an EOFError from a pipe."""
+    script = tmp_path / "unguarded.py"
+    script.write_text("import gymnasium\nimport hdfrms_mj.suite\n"
+                      "gymnasium.make_vec('hdfrms/Track-v0', num_envs=2, workers=2)\n")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=120, cwd=tmp_path)
+    assert done.returncode != 0
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("RuntimeError: a vector-env worker exited before it started"), last
+    assert 'if __name__ == "__main__":' in last and "EOFError" not in done.stderr

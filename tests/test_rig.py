@@ -74,9 +74,15 @@ def test_rig_agrees_with_the_scipy_reference(example):
 
 
 @pytest.mark.slow
-def test_rig_command_writes_its_outputs(tmp_path):
+def test_rig_command_writes_its_outputs(tmp_path, capsys):
     out = tmp_path / "out"
-    assert main(["rig", str(EXAMPLE), "--out", str(out), "--reference"]) == 0
+    assert main(["rig", str(EXAMPLE), "--out", str(out), "--reference", "--json",
+                 str(tmp_path / "rig-summary.json")]) == 0
+    said = capsys.readouterr().out.splitlines()[-1]
+    assert said == "  wrote " + ", ".join(str(p) for p in (
+        out / "rig.npz", out / "rig.json", out / "rig.png", out / "reference.npz",
+        tmp_path / "rig-summary.json"))  # every file it wrote, and only those
+    assert (out / "reference.npz").is_file() and (tmp_path / "rig-summary.json").is_file()
     data = np.load(out / "rig.npz")
     assert set(data.files) == {"t", "theta", "theta_dot", "y", "y_dot", "p1", "p2"}
     assert np.allclose(np.diff(data["t"]), 1e-3)

@@ -190,12 +190,18 @@ def test_table4_reports_both_windows_beside_the_paper(tmp_path, capsys):
     # no steady window in 3 s: refused before anything runs
     assert main(["table4", "--duration", "3"]) == 2
     assert "must exceed the steady window's start, 3 s" in capsys.readouterr().err
+    # a duration that ends before a case's payload change: refused, naming the case
+    assert main(["table4", "--duration", "4"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "hdfrms: error: table4 duration_s = 4 s cuts case payload-ramp short: its payload ramp "
+        "ends at 6 s, after the run (0-4 s)")
 
 
 @pytest.mark.slow  # every N and fidelity, the batch and the rig: about 10 s
-def test_bench_measures_closed_loop_against_bare_stepping(tmp_path):
+def test_bench_measures_closed_loop_against_bare_stepping(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "--steps", "1000", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
     data = json.loads(out.read_text())
     for key in ("bare_us_per_step", "closed_loop_us_per_step", "ratio", "segments",
                 "realtime_factor"):
@@ -217,6 +223,11 @@ def test_bench_measures_closed_loop_against_bare_stepping(tmp_path):
             assert r["cpu_ratio"] == pytest.approx(r["closed_loop_cpu_us_per_step"]
                                                    / r["bare_cpu_us_per_step"])
     assert data["physical_runs"][0]["ratio"] > 1
+    # the rig, in the JSON and printed with the same number
+    rig = data["rig"]
+    assert rig["compiled"] and rig["steps"] == 50000 and rig["us_per_step"] > 0
+    assert f"test rig (rig_boom.toml, 50000 steps, compiled plant step): " \
+           f"{rig['us_per_step']:.1f} us a step" in printed
 
 
 @pytest.mark.slow
@@ -253,12 +264,12 @@ def test_commands_reject_unwritable_outputs_before_working(tmp_path, capsys, arg
 
 @pytest.mark.slow
 def test_physical_fidelity_tracks_on_feasible_and_reports_the_limits_of_paper(tmp_path, capsys):
-    """Issue 5: physical fidelity. `feasible` at 600 kg, 10 s: the composite controller with
-    the load-pressure-compensated servo (issue 14) tracks (RMS from 3 s measured 1.9e-5 /
-    8.5e-5 / 1.2e-4 rad; 4.0e-4 / 0.044 / 0.017 with the paper's linear servo) without
-    touching a relief valve; the
-    `paper` preset cannot hold the pose and says so (relief on joints 2 / 3 about 49 / 37 %
-    of the run) instead of failing silently."""
+    """Physical fidelity. `feasible` at 600 kg, 10 s: the composite controller with the
+    load-pressure-compensated servo tracks (RMS from 3 s measured 1.1e-4 / 9.0e-5 / 1.2e-4
+    rad; 4.0e-4 / 0.044 / 0.017 with the paper's linear servo, before the valves had a rating
+    and a lag) without touching a relief valve; the `paper` preset cannot hold the pose and
+    says so (relief or cavitation on joints 2 / 3 during 44 / 51 % of a 10 s run) instead of
+    failing silently."""
     out = tmp_path / "feasible"
     assert main(["run", "nominal-600kg", "--fidelity", "physical", "--preset", "feasible",
                  "--out", str(out)]) == 0
@@ -269,7 +280,7 @@ def test_physical_fidelity_tracks_on_feasible_and_reports_the_limits_of_paper(tm
     preset = load_preset("feasible")
     rated = [t.rated_current_a for t in (preset.motor, preset.cylinder2, preset.cylinder3)]
     assert np.all(np.array(m["peak_current_a"]) < rated)
-    assert m["clipped_fraction"] == [0.0, 0.0, 0.0]
+    assert m["clipped_fraction"] == [0.0, 0.0, 0.0] and m["current_rating"] is True
     assert "valve currents clipped to their rating: joint 1 0.00 %" in capsys.readouterr().out
     out = tmp_path / "paper"
     assert main(["run", "nominal-0kg", "--fidelity", "physical", "--duration", "5", "--out",
@@ -278,3 +289,6 @@ def test_physical_fidelity_tracks_on_feasible_and_reports_the_limits_of_paper(tm
     m = json.loads((out / "metrics.json").read_text())
     assert min(m["pressure_limited_fraction"][1:]) > 0.2
     assert "pressure limits (relief or cavitation valves) hit on joint 2" in printed
+    # its valves have no rating: the report says so rather than "0.00 % clipped"
+    assert m["current_rating"] is False and "clipped to their rating" not in printed
+    assert "no rating in this preset ([physical] current_rating = false)" in printed

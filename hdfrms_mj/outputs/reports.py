@@ -26,7 +26,11 @@ def metrics_text(metrics: dict, fidelity: str | None = None) -> str:
                                  if f > 0) + " of the run: the actuators cannot give what the "
                      "controller asks (see hdfrms feasibility)")
     clipped = metrics.get("clipped_fraction")
-    if clipped is not None:
+    if clipped is not None and not metrics.get("current_rating", True):
+        lines.append("valve currents: no rating in this preset ([physical] current_rating = "
+                     "false), so nothing clips them (peak "
+                     + " / ".join(f"{a:.3g}" for a in metrics["peak_current_a"]) + " A)")
+    elif clipped is not None:
         lines.append("valve currents clipped to their rating: " + ", ".join(
             f"joint {j + 1} {100 * f:.2f} %" for j, f in enumerate(clipped)) + " of the steps")
     peak = metrics.get("peak_load_pressure_pa") or []
@@ -37,7 +41,7 @@ def metrics_text(metrics: dict, fidelity: str | None = None) -> str:
 
 
 TABLE4_NOTE = (
-    "note: the whole-run values sit far above the paper's (RMSE about 40x) because the run\n"
+    "note: the whole-run values sit far above the paper's (RMSE 18x to 50x) because the run\n"
     "starts with the paper's initial errors, which no bounded actuator removes at once: the\n"
     "paper's numbers cannot hold over the whole run (H11). The window from 3 s, after the\n"
     "initial transient, is the one comparable with the paper's values.")

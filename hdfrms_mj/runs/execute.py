@@ -41,6 +41,8 @@ def run_scenario(s: Scenario, controller: str | None = None, progress=None,
         "dt_s": s.dt_s, "steps": int(log["steps"]), "wall_time_s": float(log["wall_time_s"]),
         **run_metrics(log),
     }
+    if "clipped_fraction" in metrics:  # physical fidelity: do its valves clip at all?
+        metrics["current_rating"] = bool(cfg.preset.physical.current_rating)
     learned = learning_run_metrics(ctl, log)
     if learned is not None:  # the critic learns online (controllers/critic_learning.py)
         metrics["critic_learning"] = learned

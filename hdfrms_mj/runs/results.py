@@ -229,6 +229,12 @@ def table4_runs(progress: Progress | None = None, fused: bool = True,
         if duration_s <= STEADY_FROM_S:
             raise HdfrmsError(f"table4 duration_s = {duration_s:g} s must exceed the steady "
                               f"window's start, {STEADY_FROM_S:g} s")
+        for case in TABLE4_CASES:  # each case's payload change within the shorter run
+            try:
+                load_scenario(case).payload.check_within(duration_s)
+            except HdfrmsError as exc:
+                raise HdfrmsError(f"table4 duration_s = {duration_s:g} s cuts case {case} "
+                                  f"short: its {exc}") from None
     if fused:
         from hdfrms_mj.sweep.cases import run_cases
 

@@ -156,8 +156,24 @@ class HdfrmsVectorEnv(VectorEnv):
             self._procs.append(proc)
             self._conns.append((parent, range(int(lo), int(hi))))
         for conn, _ in self._conns:
-            if conn.recv() != "ready":
-                raise RuntimeError("a vector-env worker failed to start")
+            try:
+                ready = conn.recv()
+            except EOFError:  # it exited before building its batch
+                ready = None
+            if ready != "ready":
+                self._stop_workers()
+                raise RuntimeError(
+                    "a vector-env worker exited before it started: its processes are spawned "
+                    "and import the main module, so a script must create the vector env under "
+                    "`if __name__ == \"__main__\":` (or pass workers=0)")
+
+    def _stop_workers(self) -> None:
+        for proc in self._procs:
+            proc.kill()
+            proc.join(timeout=10)
+        for conn, _ in self._conns:
+            conn.close()
+        self._procs, self._conns = [], []
 
     def _call(self, command: str, seeds=None) -> None:
         if self.workers == 0:

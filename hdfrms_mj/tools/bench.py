@@ -143,6 +143,10 @@ def report(steps: int = 5000, json_path=None) -> int:
     print(f"batch of {b['batch']} (the plant's hydraulic step, held currents): bare "
           f"{b['bare_us_per_step']:.1f} us, with hydraulics "
           f"{b['closed_loop_us_per_step']:.1f} us per run-step (x{b['ratio']:.2f})")
+    r = result["rig"]
+    print(f"test rig ({Path(r['file']).name}, {r['steps']} steps, "
+          f"{'compiled' if r['compiled'] else 'Python'} plant step): {r['us_per_step']:.1f} us "
+          f"a step, bare mj_step {r['bare_us_per_step']:.1f} us (x{r['ratio']:.2f})")
     if json_path:
         write_json(json_path, result)
     return 0

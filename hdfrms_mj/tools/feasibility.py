@@ -61,6 +61,7 @@ class JointFeasibility:
     max_capacity_nm: float
     infeasible_fraction: float
     gravity_infeasible_fraction: float  # gravity alone above capacity (H4's percentages)
+    min_torque_margin: float = math.inf  # smallest capacity / |demand| along the trajectory
     max_flow_m3_s: float = 0.0  # peak A1 |v| (m^3/s)
     min_drop_pa: float = 0.0  # smallest drop left across the feeding edge (Pa)
     max_current_a: float = 0.0  # the current the peak flow needs at its drop (A)
@@ -164,14 +165,16 @@ def report_lines(report: FeasibilityReport) -> list[str]:
     """What ``hdfrms feasibility`` prints: torque demand against capacity, then flow demand
     against the valves' capacity at the drop left along the trajectory."""
     lines = [f"preset {report.preset}, payload {report.payload_kg:g} kg, paper trajectory 0-10 s "
-             f"(rigid inverse dynamics; capacity max(A1, A2)(Ps - Pt)|J|)",
+             f"(rigid inverse dynamics; capacity max(A1, A2)(Ps - Pt)|J|; "
+             f"margin = capacity / demand)",
              f"{'joint':>5} {'max demand':>12} {'max gravity':>12} {'min capacity':>13} "
-             f"{'max capacity':>13} {'infeasible':>11} {'(gravity)':>10}"]
+             f"{'max capacity':>13} {'infeasible':>11} {'(gravity)':>10} {'min margin':>11}"]
     for j in report.joints:
         lines.append(f"{j.joint:>5} {j.max_demand_nm / 1e3:>9.1f} kNm "
                      f"{j.max_gravity_nm / 1e3:>9.1f} kNm {j.min_capacity_nm / 1e3:>10.1f} kNm "
                      f"{j.max_capacity_nm / 1e3:>10.1f} kNm {100 * j.infeasible_fraction:>10.1f}%"
-                     f" {100 * j.gravity_infeasible_fraction:>9.1f}%")
+                     f" {100 * j.gravity_infeasible_fraction:>9.1f}%"
+                     f" {j.min_torque_margin:>11.2f}")
     lines.append("flow (physical fidelity: steady motion through the critically centred valve, "
                  "at the drop the load pressure leaves)")
     for j in report.joints:
@@ -191,6 +194,12 @@ def report_lines(report: FeasibilityReport) -> list[str]:
                      f"{100 * j.flow_limited_fraction:5.1f}%")
     lines.append(f"feasible: {str(report.feasible).lower()}")
     return lines
+
+
+def torque_margin(capacity, demand) -> float:
+    """The smallest capacity / |demand| over the instants (inf where no torque is asked)."""
+    with np.errstate(divide="ignore"):
+        return float(np.min(np.asarray(capacity) / np.abs(demand)))
 
 
 def inverse_dynamics(preset: Preset, payload_kg: float, theta, rate, acc):
@@ -237,6 +246,7 @@ def feasibility(preset: Preset, payload_kg: float, duration_s: float = 10.0,
             max_capacity_nm=float(np.max(capacity[:, j])),
             infeasible_fraction=float(np.mean(np.abs(demand[:, j]) > capacity[:, j])),
             gravity_infeasible_fraction=float(np.mean(np.abs(gravity[:, j]) > capacity[:, j])),
+            min_torque_margin=torque_margin(capacity[:, j], demand[:, j]),
             max_flow_m3_s=float(np.max(flow[:, j])),
             min_drop_pa=float(np.min(drop[:, j])),
             max_current_a=float(np.max(current[:, j])),
