@@ -299,3 +299,11 @@ def test_feasibility_report_matches_hazard_h4(tmp_path):
     assert all(j["min_capacity_nm"] > j["max_demand_nm"] for j in report["joints"])
     # capacity / demand at every instant (docs/hazards.md, H4): at least 1.76 and 1.88
     assert [round(j["min_torque_margin"], 2) for j in report["joints"][1:]] == [1.76, 1.88]
+
+
+def test_torque_margin_is_the_worst_instant_and_ignores_instants_that_ask_nothing():
+    from hdfrms_mj.tools.feasibility import torque_margin
+
+    assert torque_margin([0.0, 1.0, 2.0], [0.0, -0.5, 4.0]) == 0.5  # |demand|, 0 skipped
+    assert torque_margin([0.0, 1.0], [1.0, 1.0]) == 0.0  # no capacity at J = 0
+    assert torque_margin([1.0, 1.0], [0.0, 0.0]) == float("inf")

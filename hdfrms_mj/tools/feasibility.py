@@ -197,9 +197,13 @@ def report_lines(report: FeasibilityReport) -> list[str]:
 
 
 def torque_margin(capacity, demand) -> float:
-    """The smallest capacity / |demand| over the instants (inf where no torque is asked)."""
-    with np.errstate(divide="ignore"):
-        return float(np.min(np.asarray(capacity) / np.abs(demand)))
+    """The smallest capacity / |demand| over the instants; an instant that asks no torque
+    has no margin to lose (inf)."""
+    demand = np.abs(np.asarray(demand, float))
+    asked = demand > 0
+    if not np.any(asked):
+        return math.inf
+    return float(np.min(np.asarray(capacity, float)[asked] / demand[asked]))
 
 
 def inverse_dynamics(preset: Preset, payload_kg: float, theta, rate, acc):
