@@ -218,23 +218,24 @@ def test_fused_fast_path_gives_the_same_log_as_the_general_path(fidelity, preset
         assert logs[0]["valve_clipped"][1:].max() > 0.0
 
 
-def test_a_log_series_the_fused_loop_does_not_write_sends_the_run_to_the_general_path(
-        monkeypatch):
-    """The fused loop runs only where it writes every series of the log (a series added to
-    the schema and the general path alone must not come back as zeros)."""
+@pytest.mark.parametrize("fused", [True, False])
+def test_a_log_series_the_log_writer_does_not_write_fails_the_run_on_either_path(
+        monkeypatch, fused):
+    """One log writer serves both loops (hdfrms_mj.runs.log_writer): a series added to the
+    schema that it does not write must fail the run loudly, on either path, not come back as
+    a column of zeros."""
     from hdfrms_mj.params import load_preset
-    from hdfrms_mj.runs import fast_step
+    from hdfrms_mj.runs import log_writer
 
     cfg = RunConfig(load_preset("feasible"), "physical", 10, PayloadSchedule.constant(0.0),
-                    duration_s=0.002)
-    keys = fast_step.LOG_KEYS
-    paths = []
-    for written in (keys, tuple(k for k in keys if k != "pressure_limited")):
-        monkeypatch.setattr(fast_step, "LOG_KEYS", written)
-        loop = ClosedLoop(cfg, make_controller("composite", cfg))
-        loop.run()
-        paths.append(loop.path)
-    assert paths == ["fused", "general"]
+                    duration_s=0.002, fused=fused)
+    loop = ClosedLoop(cfg, make_controller("composite", cfg))
+    loop.run()
+    assert loop.path == ("fused" if fused else "general")
+    written = tuple(k for k in log_writer.LOG_KEYS if k != "pressure_limited")
+    monkeypatch.setattr(log_writer, "LOG_KEYS", written)
+    with pytest.raises(RuntimeError, match=r"does not write \['pressure_limited'\]"):
+        ClosedLoop(cfg, make_controller("composite", cfg)).run()
 
 
 def _measurements(n, segments=10, seed=4):

@@ -124,13 +124,18 @@ class PlantStep:
             self.raise_for(status, n)
 
     def raise_for(self, status: int, n: int) -> None:
-        """Raise the DivergenceError of a step status (step n, started at t_n = n h)."""
+        """Raise the DivergenceError of a step status (step n, started at t_n = n h), with its
+        fields: the time and step, the actuator (or the joint no actuator drives) and the
+        simulation's joint angles, rates, valve currents and actuator forces."""
         kind, k = compiled.status_kind(status)
+        where = self.names[k] if kind in (compiled.NONFINITE, compiled.FORCE,
+                                          compiled.PRESSURE) else ""
         if kind == compiled.UNSET:
             what = ("its hydraulic state is not initialised (after a reset of the MjData, "
                     "set the state again)")
         elif kind == compiled.RESET:
-            what = f"MuJoCo reset it: {self._mujoco_warning()}"
+            warning, where = self._mujoco_warning()
+            what = f"MuJoCo reset it: {warning}"
         elif kind == compiled.NONFINITE:
             what = f"the hydraulic state of actuator {self.names[k]} is not finite"
         elif kind == compiled.FORCE:
@@ -141,27 +146,41 @@ class PlantStep:
             what = (f"load pressure {abs(lp) / 1e6:.3g} MPa of actuator {self.names[k]}: "
                     "outside any physical range")
         else:
-            what = f"the velocity of {self._dof_name(k)} is not finite"
+            what, where = f"the velocity of {self._dof_name(k)} is not finite", self._place(k)
+        v = self.views
+        state = {"theta": v.theta[0], "theta_dot": v.theta_dot[0], "current": v.current[0],
+                 "force": self.actuator_force()[0]}
         raise DivergenceError(f"{self.label} diverged at t = {n * self.h:.4f} s (step {n}): "
-                              f"{what}")
+                              f"{what}", time_s=n * self.h, step=n, where=where, state=state)
+
+    def _joint_name(self, dof: int) -> str:
+        name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_JOINT,
+                                 int(self.model.dof_jntid[dof]))
+        return f"joint {name}" if name else f"dof {dof}"
 
     def _dof_name(self, dof: int) -> str:
         """'joint NAME' of a dof, with the actuator that drives it."""
-        name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_JOINT,
-                                 int(self.model.dof_jntid[dof]))
-        where = f"joint {name}" if name else f"dof {dof}"
+        where = self._joint_name(dof)
         if dof in self._joint_dof:
             where += f" (actuator {self.names[self._joint_dof.index(dof)]})"
         return where
 
-    def _mujoco_warning(self) -> str:
+    def _place(self, dof: int) -> str:
+        """The actuator that drives a dof, else its 'joint NAME'."""
+        if dof in self._joint_dof:
+            return self.names[self._joint_dof.index(dof)]
+        return self._joint_name(dof)
+
+    def _mujoco_warning(self) -> tuple[str, str]:
+        """(what MuJoCo warned of, the place: :meth:`_place` of its dof, or "")."""
         for kind, what in ((mujoco.mjtWarning.mjWARN_BADQACC, "acceleration"),
                            (mujoco.mjtWarning.mjWARN_BADQVEL, "velocity"),
                            (mujoco.mjtWarning.mjWARN_BADQPOS, "position")):
             stat = self.data.warning[int(kind)]
             if stat.number:
-                return f"non-finite or huge {what} at {self._dof_name(stat.lastinfo)}"
-        return "non-finite or huge position, velocity or acceleration"
+                dof = stat.lastinfo
+                return f"non-finite or huge {what} at {self._dof_name(dof)}", self._place(dof)
+        return "non-finite or huge position, velocity or acceleration", ""
 
     # ---- readings (what transducers give) ---------------------------------------------------
     def load_pressure(self) -> np.ndarray:

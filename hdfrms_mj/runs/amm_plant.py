@@ -157,9 +157,13 @@ class AmmPlant:
         self._publish(t + h)
         if not np.all(np.isfinite(self.y)) or np.any(np.abs(self.y[5:8]) > JOINT_RATE_LIMIT):
             worst = int(np.argmax(np.abs(np.nan_to_num(self.y[5:8], nan=np.inf))))
+            y = self.y
             raise DivergenceError(f"the AMM plant diverged at t = {t + h:.4f} s (step "
                                   f"{self.steps}): joint {worst + 1} rate "
-                                  f"{self.y[5 + worst]:.3g} rad/s")
+                                  f"{y[5 + worst]:.3g} rad/s", time_s=t + h, step=self.steps,
+                                  where=f"joint {worst + 1}",
+                                  state={"theta": y[:3], "theta_dot": y[5:8],
+                                         "current": cur, "force": y[10:13]})
 
     def _publish(self, t: float) -> None:
         """The sensors' view of the state, in the arrays the loop reads."""

@@ -16,12 +16,10 @@ times the holding currents; C~ at the actual pose would make it infinite at J = 
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 from threadpoolctl import threadpool_limits
 
 from controllers.measurement import Measurement, SinusoidReference
@@ -30,24 +28,13 @@ from hdfrms_mj.errors import DivergenceError, HdfrmsError
 from hdfrms_mj.params import Preset
 from hdfrms_mj.plant.payload import PayloadSchedule
 from hdfrms_mj.plant.plant import PAPER_INITIAL_THETA, Plant
-from hdfrms_mj.runs import run_log_schema
+from hdfrms_mj.runs import fast_step, run_log_schema
+from hdfrms_mj.runs.log_writer import LogSources, log_sources, run_log, write_row
 from hdfrms_mj.runs.metrics import link3_tip_deflection
+from hdfrms_mj.runs.uncertainty import uncertainty_terms
 from hdfrms_mj.trajectory import PAPER_SINUSOID
 
 LOG_EVERY = 10  # steps: a log row every 1 ms
-AFTER_LOOP_KEYS = ("theta_ref", "tip_deflection")  # series computed from the logged rows
-
-
-@njit(cache=True)
-def uncertainty_terms(t, r, scale, psi, force):
-    """The paper's psi (N m) and F (sigma1 units) at time t for draws r (6,), into psi and
-    force (3,) each (section 5.2, hazard H10)."""
-    psi[0] = scale * (0.001 * math.sin(1.5 * t) + 0.0004 * r[0])
-    psi[1] = scale * (0.0005 * math.cos(t) + 0.0005 * r[1])
-    psi[2] = scale * (0.0005 * math.sin(0.5 * t) + 0.0005 * r[2])
-    force[0] = scale * (0.001 * math.cos(5 * t) + 0.001 * r[3])
-    force[1] = scale * (0.001 * math.sin(3.5 * t) + 0.001 * r[4])
-    force[2] = scale * (0.001 * math.sin(4 * t) + 0.001 * r[5])
 
 
 @dataclass
@@ -132,7 +119,6 @@ class ClosedLoop:
         self.path = None  # "fused" or "general" once run
         self.rng = np.random.default_rng(cfg.seed)
         self._views = None
-        self._clipped = np.zeros(3)  # the valves' count of clipped steps at the last row
         arm = self.plant.arm
         self._hq = slice(int(arm.hinge_qpos[0]), int(arm.hinge_qpos[-1]) + 1)
         self._hd = slice(int(arm.hinge_dof[0]), int(arm.hinge_dof[-1]) + 1)
@@ -165,37 +151,36 @@ class ClosedLoop:
                                 m.hinge_angles)), m.hinge_rates, m.chamber_pressures)
         return m
 
-    def _log_row(self, log, row, t, m, current, data, progress, load_pressure=None) -> int:
+    def _general_sources(self, current) -> tuple[LogSources, dict]:
+        """The general path's log sources: arrays of its own that :meth:`_read_row` fills
+        before each row (the plant's and the controller's readings), views of the loop's
+        ``current`` (1, 3), MuJoCo's qpos and, in physical fidelity, the valves' state."""
         ctl, plant = self.controller, self.plant
-        log["t"][row] = t
-        log["theta"][row] = m.theta
-        modal = getattr(ctl, "modal", None)
-        if modal is not None:
-            log["q"][row] = modal[:2]
-        log["load_pressure"][row] = (plant.load_pressure()[0] if load_pressure is None
-                                     else load_pressure)
-        log["current"][row] = current[0]
-        parts = getattr(ctl, "parts", None)
-        if parts is not None:
-            log["current_parts"][row] = parts
-        weights = getattr(ctl, "critic_weights", None)
-        if weights is not None:
-            log["critic_weights"][row] = weights
-        log["payload"][row] = plant.payload_mass()[0]
-        log["qpos"][row] = data.qpos
-        if "chamber_pressure" in log:
-            log["chamber_pressure"][row] = plant.chamber_pressure()[0]
-            # a relief or anti-cavitation valve passed flow: the limit is hit
-            log["pressure_limited"][row] = np.any(plant.relief_flow()[0] != 0.0, axis=1)
+        own = {"theta": np.zeros(3), "load_pressure": np.zeros(3), "payload": np.zeros(1)}
+        for name, key in (("modal", "modal"), ("parts", "parts"),
+                          ("critic_weights", "weights")):
+            value = getattr(ctl, name, None)
+            if value is not None:
+                own[key] = np.zeros(np.shape(value))
+        physical = {}
+        if self.cfg.fidelity == "physical":
             v = plant.views(0)
-            log["spool_current"][row] = v.spool[0]
-            # the steps since the last row whose current the valve clipped (a running count)
-            clipped = v.clipped[0]
-            log["valve_clipped"][row] = 0.0 if row == 0 else (clipped - self._clipped) / LOG_EVERY
-            self._clipped = clipped.copy()
-        if progress is not None and (row + 1) % 1000 == 0:
-            progress(t)
-        return row + 1
+            physical = {"pressure": v.pressure[0], "relief_flow": v.relief_flow[0],
+                        "spool": v.spool[0], "clipped": v.clipped[0]}
+        sources = log_sources(current=current[0], qpos=plant.datas[0].qpos, **own,
+                              **physical)
+        return sources, own
+
+    def _read_row(self, own, m) -> None:
+        """The general path's readings of a row into its sources' own arrays."""
+        ctl, plant = self.controller, self.plant
+        own["theta"][:] = m.theta
+        own["load_pressure"][:] = plant.load_pressure()[0]
+        own["payload"][0] = plant.payload_mass()[0]
+        for name, key in (("modal", "modal"), ("parts", "parts"),
+                          ("critic_weights", "weights")):
+            if key in own:
+                own[key][:] = getattr(ctl, name)
 
     def run(self, progress=None) -> dict:
         # one BLAS thread for the whole run, the designs at reset included: the designs (16 x 16
@@ -218,11 +203,11 @@ class ClosedLoop:
             log.update(ctl.extra_log(n_log))
         fused = (cfg.fused and callable(getattr(ctl, "compiled", None))
                  and cfg.sensor_noise == 0 and plant.batch == 1 and cfg.plant == "mujoco")
-        # the plant's compiled step calls MuJoCo's C mj_step (plant.mjstep), and the fused
-        # loop writes every series of the log; else the general path
-        fused = fused and plant.steppers[0].fused and self._fused_logs_all(cfg.fidelity)
+        # where the plant's compiled step calls MuJoCo's C mj_step (plant.mjstep); else the
+        # general path
+        fused = fused and plant.steppers[0].fused
         started = time.perf_counter()
-        row = 0
+        self.rows = 0  # the log rows written so far
         try:
             self.path = "fused" if fused else "general"  # which loop ran (tests read it)
             if fused:
@@ -230,11 +215,9 @@ class ClosedLoop:
             else:
                 row = self._run_general(log, steps, progress)
         except DivergenceError as exc:
-            row = getattr(exc, "row", row)
-            err = DivergenceError(f"{exc} (controller {getattr(ctl, 'name', '?')})")
-            err.log = {k: v[:row] for k, v in log.items()}  # what ran, for comparisons
-            self._after_loop(err.log)
-            raise err from None
+            ran = {k: v[:self.rows] for k, v in log.items()}  # what ran, for comparisons
+            self._after_loop(ran)
+            raise exc.again(f"{exc} (controller {getattr(ctl, 'name', '?')})", ran) from None
         wall = time.perf_counter() - started
         for key in list(log):
             log[key] = log[key][:row]
@@ -242,13 +225,6 @@ class ClosedLoop:
         log["wall_time_s"] = wall
         log["steps"] = steps
         return log
-
-    @staticmethod
-    def _fused_logs_all(fidelity: str) -> bool:
-        """Whether the fused loop writes every per-row series of a ``fidelity`` run's log."""
-        from hdfrms_mj.runs.fast_step import LOG_KEYS
-
-        return set(run_log_schema.series_keys(fidelity)) <= {*LOG_KEYS, *AFTER_LOOP_KEYS}
 
     def _after_loop(self, log) -> None:
         """The series computed from the logged rows, after the timed loop: theta_ref
@@ -269,94 +245,90 @@ class ClosedLoop:
         current = np.zeros((1, 3))
         data = plant.datas[0]
         joint_dof = plant.arm.joint_dof
-        row = 0
-        try:
-            for n in range(steps + 1):
-                t = n * plant.dt
-                m = self._measure(cfg.sensor_noise > 0)
-                cmd = ctl(t, m)
-                current[0] = cmd
-                if unc is not None and unc.scale:
-                    if t >= next_draw:
-                        r = self.rng.uniform(0, 1, 6)
-                        next_draw = t + unc.hold_s
-                        # dtau/dsigma1 += F  ->  tau_dot += beta F = C (F / C~): a current offset
-                        disturbance_torque, force = unc.terms(t, r)
-                        unc_current = force / self._c_nominal
-                    current[0] = cmd + unc_current
-                    data.qfrc_applied[joint_dof] = disturbance_torque
-                plant.update_payload()  # the mass in force over [t, t + dt], logged
-                if n % LOG_EVERY == 0:
-                    row = self._log_row(log, row, t, m, current, data, progress)
-                if n == steps:
-                    break
-                plant.step(current)
-        except DivergenceError as exc:
-            exc.row = row
-            raise
-        return row
+        sources, own = self._general_sources(current)
+        writer = run_log(log, sources, LOG_EVERY, cfg.fidelity)
+        for n in range(steps + 1):
+            t = n * plant.dt
+            m = self._measure(cfg.sensor_noise > 0)
+            cmd = ctl(t, m)
+            current[0] = cmd
+            if unc is not None and unc.scale:
+                if t >= next_draw:
+                    r = self.rng.uniform(0, 1, 6)
+                    next_draw = t + unc.hold_s
+                    # dtau/dsigma1 += F  ->  tau_dot += beta F = C (F / C~): a current offset
+                    disturbance_torque, force = unc.terms(t, r)
+                    unc_current = force / self._c_nominal
+                current[0] = cmd + unc_current
+                data.qfrc_applied[joint_dof] = disturbance_torque
+            plant.update_payload()  # the mass in force over [t, t + dt], logged
+            if n % LOG_EVERY == 0:
+                self._read_row(own, m)
+                self.rows = write_row(writer, self.rows, t)
+                if progress is not None and self.rows % 1000 == 0:
+                    progress(t)
+            if n == steps:
+                break
+            plant.step(current)
+        return self.rows
 
     def _run_fused(self, log, steps, progress) -> int:
         """The composite controller on the MuJoCo plant (paper or physical fidelity): the
         whole loop in compiled code (fast_step.run_steps, the plant's compiled step in it),
         handing back to Python at each LQR rescheduling (every 500 steps, 50 ms, by default)
-        and wherever the payload changes. The same arithmetic as the general path: the logs
-        are identical."""
-        from hdfrms_mj.runs import fast_step
-
+        and wherever the payload changes. The same arithmetic and the same log writer as the
+        general path: the logs are identical."""
         cfg, plant, ctl = self.cfg, self.plant, self.controller
         stepper, data = plant.steppers[0], plant.datas[0]
         # views into the plant's and MuJoCo's arrays (in physical fidelity the force is an
         # array of its own, which the loop fills from the chamber pressures each step)
         m = self._measure(False)
-        offset = np.zeros(3)
-        current = np.zeros(3)  # the valve currents of each step (pre writes them)
-        lp = np.zeros((1, 3))  # load pressure before each step's current (pre writes it)
-        last_clipped = np.zeros(3)  # the valves' count of clipped steps at the last log row
+        v = stepper.views
+        scale, draw_row, draws = self._fused_draws(steps)
+        loop = fast_step.fused_loop(
+            dt=plant.dt, last=steps, actuator_force=m.actuator_force,
+            hinge_angles=m.hinge_angles, hinge_rates=m.hinge_rates,
+            chamber_pressures=v.pressure[0], scale=scale, draw_row=draw_row, draws=draws,
+            c_nominal=self._c_nominal, offset=np.zeros(3), psi=np.zeros(3),
+            force=np.zeros(3), qfrc_applied=data.qfrc_applied, joint_dof=plant.arm.joint_dof,
+            load_pressure=(lp := np.zeros((1, 3))), current=(current := np.zeros(3)))
+        payload = np.zeros(1)  # the mass in force over the chunk's steps (kg)
+        physical = {"pressure": v.pressure[0], "relief_flow": v.relief_flow[0],
+                    "spool": v.spool[0], "clipped": v.clipped[0]} \
+            if cfg.fidelity == "physical" else {}
+        sources = log_sources(theta=v.theta[0], load_pressure=lp[0], current=current,
+                              payload=payload, qpos=data.qpos, modal=ctl.modal,
+                              parts=ctl.parts, weights=ctl.critic_weights, **physical)
+        writer = run_log(log, sources, LOG_EVERY, cfg.fidelity)
         ctl_step, ctl_state = ctl.compiled()
-        ctl_out = (ctl.parts, ctl.modal, ctl.critic_weights)  # views, for the log
-        sensors = (m.actuator_force, m.hinge_angles, m.hinge_rates, data.qpos,
-                   stepper.views.pressure[0])
-        unc_args = (*self._fused_draws(steps), self._c_nominal, offset, data.qfrc_applied,
-                    plant.arm.joint_dof)
-        absent = {"chamber_pressure": np.zeros((0, 3, 2)),  # paper fidelity: not written
-                  "pressure_limited": np.zeros((0, 3), np.bool_),
-                  "spool_current": np.zeros((0, 3)), "valve_clipped": np.zeros((0, 3))}
-        logs = tuple(log[k] if k in log else absent[k] for k in fast_step.LOG_KEYS)
         every = ctl.schedule_every
         # steps between hand-backs: the rescheduling period, so that every redesign falls on
         # a hand-back whatever schedule_every is (500 steps where vibration control is off)
         chunk = every or 500
         ctl.start(m.theta_dot)
         changing = cfg.payload.kind != "constant"  # a constant payload never hands back
-        n, row = 0, 0
+        n = 0
         next_progress = 1.0
         while True:
             if every and n % every == 0:
                 ctl.schedule(m.theta, n * plant.dt)
-            payload_kg = stepper.update_payload()
+            payload[0] = stepper.update_payload()
             end = min(n + chunk - n % chunk, steps + 1)
             for k in range(n + 1, end if changing else n + 1):  # hand back where it changes
                 if stepper.payload.changes_at(k * plant.dt):
                     end = k
                     break
-            n, row, code = fast_step.run_steps(n, end, steps, plant.dt, stepper.state, sensors,
-                                               ctl_step, ctl_state, ctl_out, unc_args,
-                                               LOG_EVERY, logs, row, payload_kg, lp, current,
-                                               last_clipped)
+            n, self.rows, code = fast_step.run_steps(n, end, stepper.state, ctl_step,
+                                                     ctl_state, loop, writer, self.rows)
             ctl.advance(n - ctl.steps)
             plant.steps = min(n, steps)
             if code > 0:
-                try:
-                    stepper.raise_for(code, n - 1)
-                except DivergenceError as exc:
-                    exc.row = row
-                    raise
+                stepper.raise_for(code, n - 1)
             if progress is not None and n * plant.dt >= next_progress:
                 progress(n * plant.dt)
                 next_progress += 1.0
             if code == fast_step.DONE:
-                return row
+                return self.rows
 
     def _fused_draws(self, steps):
         """(scale, draw_row, draws): the uncertainty's draws, from the same generator in the
