@@ -38,6 +38,7 @@ from hdfrms_mj.runs.results import (
     switching_comparison,
     table4_runs,
 )
+from hdfrms_mj.runs.results import configure as configure_scenario
 from hdfrms_mj.runs.scenarios import Scenario, load_scenario, shipped_scenarios
 
 __all__ = ["Comparison", "RunResult", "Table4", "compare_amm", "compare_controllers",
@@ -94,18 +95,9 @@ def configure(spec: str | os.PathLike | Scenario, *, controller: str | None = No
     HdfrmsError
         An unknown scenario, preset or controller, or an invalid value.
     """
-    from hdfrms_mj.params import load_preset
-
-    base = spec if isinstance(spec, Scenario) else load_scenario(os.fspath(spec))
-    out = base.with_overrides(controller=controller, fidelity=fidelity, preset=preset,
+    return configure_scenario(spec, controller=controller, fidelity=fidelity, preset=preset,
                               payload_kg=payload_kg, segments=segments,
                               duration_s=duration_s, seed=seed)
-    loaded = load_preset(out.preset)  # an unknown or invalid preset fails here, before any work
-    if out.controller == "pid" and loaded.name == "paper":
-        raise HdfrmsError("the pid baseline diverges on the paper preset: run it with "
-                          "--preset feasible --fidelity physical (the actuators it is tuned "
-                          "for)")
-    return out
 
 
 def _check_plant(s: Scenario, plant: str, compare_amm: bool = False) -> None:
@@ -315,12 +307,15 @@ def learning_study(scenario: str | os.PathLike | Scenario = "adp-learning", *,
 
 def table4(*, progress: Progress | None = None, fused: bool = True,
            fidelity: str | None = None, preset: str | None = None,
-           duration_s: float | None = None) -> Table4:
+           duration_s: float | None = None, workers: int | None = None,
+           address: str | None = None) -> Table4:
     """The six Table 4 cases (with uncertainties), ours beside the paper's (``hdfrms table4``),
     as shipped or in ``fidelity`` on ``preset`` (``fidelity="physical", preset="feasible"``:
     the plant a hydraulics engineer would believe). ``duration_s`` cuts every case short (a
     quick look: the paper's values are of the whole 10 s; the steady window still starts at
-    3 s, so it must be longer than that).
+    3 s, so it must be longer than that). The cases run in this process, one after the other,
+    unless ``workers`` (a local Ray instance of that many workers, without its dashboard) or
+    ``address`` (a Ray cluster) asks for the sweep engine; the numbers are the same.
 
     Returns
     -------
@@ -328,7 +323,15 @@ def table4(*, progress: Progress | None = None, fused: bool = True,
         ``.metrics`` per case (whole run and from 3 s), ``.paper`` (the paper's values),
         ``.as_dict()`` (the JSON of ``hdfrms table4 --json``), ``.save(path)``.
     """
-    return table4_runs(progress, fused, fidelity, preset, duration_s)
+    if workers is None and address is None:
+        return table4_runs(progress, fused, fidelity, preset, duration_s)
+    if not fused:
+        raise HdfrmsError("table4 runs the general loop (fused=False) in this process only: "
+                          "drop workers and address")
+    from hdfrms_mj.sweep.cases import table4_on_workers
+
+    return table4_on_workers(workers=workers, address=address, progress=progress is not None,
+                             fidelity=fidelity, preset=preset, duration_s=duration_s)
 
 
 def load_log(path: str | os.PathLike) -> dict:

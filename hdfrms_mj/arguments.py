@@ -53,6 +53,7 @@ steps = _typed(int, inputs.steps, f"an integer of at least 1 (at most {inputs.MA
 exaggeration = _typed(float, inputs.exaggeration,
                       f"a factor above 0 and at most {inputs.MAX_EXAGGERATION:g}")
 port = _typed(int, _range(0, 65535, integer=True), "a port number (0 to 65535)")
+workers = _typed(int, _range(1, integer=True), "a whole number of at least 1")
 
 
 def _output(suffix: str | None):

@@ -27,6 +27,7 @@ from hdfrms_mj.arguments import (
     seed,
     segments,
     steps,
+    workers,
     xml_file,
 )
 from hdfrms_mj.baselines_cli import TASKS, add_baselines_parser
@@ -117,7 +118,8 @@ def cmd_table4(args) -> int:
 
     with ProgressBars() as bars:
         table = api.table4(progress=bars, fidelity=args.fidelity, preset=args.preset,
-                           duration_s=args.duration)
+                           duration_s=args.duration, workers=args.workers,
+                           address=args.address)
     print(table4_text(table.as_dict()))
     if args.json:
         table.save(args.json)
@@ -396,6 +398,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="cut every case to this many seconds, past 6 (payload-ramp ends its ramp "
                         "there; default: 10 s, as the paper's values)")
     p.add_argument("--json", type=json_file, help="write the numbers to this file")
+    p.add_argument("--workers", type=workers,
+                   help="run the cases on a local Ray instance of this many workers (default: "
+                        "one after the other in this process, without Ray)")
+    p.add_argument("--address", help="run the cases on the Ray cluster at this address (auto, "
+                                     "HOST:PORT or ray://HOST:PORT)")
     p.set_defaults(func=cmd_table4)
 
     p = sub.add_parser("bench", help="throughput against bare MuJoCo stepping")

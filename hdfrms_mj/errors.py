@@ -15,8 +15,9 @@ class HdfrmsError(Exception):
 
 
 def _plain(values) -> list:
-    """Floats of ``values``, non-finite ones as None (so that a row stays valid JSON)."""
-    return [float(v) if math.isfinite(float(v)) else None for v in values]
+    """Floats of ``values``, non-finite ones (and None) as None, so that a sweep's row stays
+    valid JSON."""
+    return [None if v is None or not math.isfinite(float(v)) else float(v) for v in values]
 
 
 class DivergenceError(HdfrmsError):

@@ -169,9 +169,7 @@ def test_demo_writes_a_video_plots_and_metrics(tmp_path):
     assert max(metrics["rmse_steady"]) < 0.01
 
 
-@pytest.mark.slow
-@pytest.mark.xdist_group("ray")  # table4 runs through the sweep engine: one Ray at a time
-@pytest.mark.usefixtures("local_ray")
+@pytest.mark.slow  # table4 runs its cases in this process (tests/test_ray_on_request.py)
 def test_table4_reports_both_windows_beside_the_paper(tmp_path, capsys):
     # 6.5 s of each case's 10 s (payload-ramp's ramp ends at 6 s, payload-drop-6s drops there)
     out = tmp_path / "t4.json"

@@ -476,7 +476,8 @@ def test_named_cases_through_the_engine_are_those_of_a_plain_run(monkeypatch, wi
     else:
         monkeypatch.setitem(sys.modules, "ray", None)
     names = ["nominal-0kg", "uncertain-600kg"]
-    got = run_cases(names, workers=2, duration_s=0.25, progress=False)
+    # asked for workers, through Ray; else in this process (Ray is not imported)
+    got = run_cases(names, workers=2 if with_ray else None, duration_s=0.25, progress=False)
     for name in names:
         _, expect = run_scenario(load_scenario(name).with_overrides(duration_s=0.25))
         assert _metrics({"metrics": got[name]}) == _metrics({"metrics": expect})

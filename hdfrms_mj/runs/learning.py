@@ -95,11 +95,11 @@ def learning_study(scenario="adp-learning", *, payload_kg=None, duration_s=None,
     """{"metrics": {variant: numbers or {"diverged": ...}}, "logs": {variant: log},
     "optimum", "learns"}: the runs of the module docstring."""
     from controllers.adp import optimal_weights
-    from hdfrms_mj import api
     from hdfrms_mj.runs.closed_loop import make_controller
     from hdfrms_mj.runs.execute import run_config
+    from hdfrms_mj.runs.results import configure, run_once
 
-    s = api.configure(scenario, payload_kg=payload_kg, duration_s=duration_s)
+    s = configure(scenario, payload_kg=payload_kg, duration_s=duration_s)
     ctl = make_controller("composite", run_config(s))
     units = learning_units(ctl.critic.directions, ctl.velocity_source)
     optimum = optimal_weights(ctl.critic)
@@ -107,7 +107,8 @@ def learning_study(scenario="adp-learning", *, payload_kg=None, duration_s=None,
     for variant in variants:
         plain = replace(s, critic=())
         try:
-            log = api.run(plain, progress=progress, **_options(s, variant)).log
+            log = run_once(plain, progress=progress,
+                           controller_options=_options(s, variant)).log
         except DivergenceError as exc:
             logs[variant] = exc.log
             metrics[variant] = {"diverged": str(exc)}
@@ -138,11 +139,11 @@ def start_sweep(scenario="adp-learning", starts=("random:0",), *, payload_kg=Non
     """{start: the study's numbers of the scenario from that critic start, or
     {"diverged": message}}: which starts the law recovers from."""
     from controllers.adp import optimal_weights
-    from hdfrms_mj import api
     from hdfrms_mj.runs.closed_loop import make_controller
     from hdfrms_mj.runs.execute import run_config
+    from hdfrms_mj.runs.results import configure, run_once
 
-    s = api.configure(scenario, payload_kg=payload_kg, duration_s=duration_s)
+    s = configure(scenario, payload_kg=payload_kg, duration_s=duration_s)
     ctl = make_controller("composite", run_config(s))
     units = learning_units(ctl.critic.directions, ctl.velocity_source)
     optimum = optimal_weights(ctl.critic)
@@ -150,7 +151,8 @@ def start_sweep(scenario="adp-learning", starts=("random:0",), *, payload_kg=Non
     out = {}
     for start in starts:
         try:
-            log = api.run(replace(s, critic=()), **{**options, "critic_init": start}).log
+            log = run_once(replace(s, critic=()),
+                           controller_options={**options, "critic_init": start}).log
             out[start] = run_metrics(log, optimum, units)
         except DivergenceError as exc:
             out[start] = {"diverged": str(exc)}

@@ -9,7 +9,6 @@ Table 4 cases beside the paper's values.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -157,6 +156,27 @@ class Table4:
         return write_json(path, self.as_dict())
 
 
+def configure(spec: str | os.PathLike | Scenario, *, controller: str | None = None,
+              fidelity: str | None = None, preset: str | None = None,
+              payload_kg: float | None = None, segments: int | None = None,
+              duration_s: float | None = None, seed: int | None = None) -> Scenario:
+    """A scenario (a shipped name, a scenario TOML path or a Scenario) with overrides (None
+    keeps the scenario's value), checked before anything runs: its preset loads, and pid
+    runs only on a preset it is tuned for (:func:`hdfrms_mj.api.configure`)."""
+    from hdfrms_mj.params import load_preset
+
+    base = spec if isinstance(spec, Scenario) else load_scenario(os.fspath(spec))
+    out = base.with_overrides(controller=controller, fidelity=fidelity, preset=preset,
+                              payload_kg=payload_kg, segments=segments,
+                              duration_s=duration_s, seed=seed)
+    loaded = load_preset(out.preset)  # an unknown or invalid preset fails here, before any work
+    if out.controller == "pid" and loaded.name == "paper":
+        raise HdfrmsError("the pid baseline diverges on the paper preset: run it with "
+                          "--preset feasible --fidelity physical (the actuators it is tuned "
+                          "for)")
+    return out
+
+
 def _callback(progress: Progress | None, label: str, total_s: float):
     if progress is None:
         return None
@@ -217,13 +237,10 @@ def switching_comparison(base: RunResult, progress: Progress | None = None) -> C
                       "currents_sat_vs_sgn.png")
 
 
-def table4_runs(progress: Progress | None = None, fused: bool = True,
-                fidelity: str | None = None, preset: str | None = None,
-                duration_s: float | None = None) -> Table4:
-    """Run the six Table 4 cases (``TABLE4_CASES``) as shipped, or in ``fidelity`` on
-    ``preset`` or for ``duration_s``: through the sweep engine (one Ray task a case on a local
-    instance when Ray is installed; the same runs one after the other in this process when it
-    is not), or, with ``fused=False``, here through the general loop."""
+def table4_cases(fidelity: str | None = None, preset: str | None = None,
+                 duration_s: float | None = None) -> dict[str, Scenario]:
+    """The six Table 4 cases (``TABLE4_CASES``) as shipped, or in ``fidelity``, on ``preset``
+    or for ``duration_s``, checked: {case: scenario}."""
     if duration_s is not None:
         duration_s = inputs.duration_s(duration_s, "table4 duration_s")
         if duration_s <= STEADY_FROM_S:
@@ -235,15 +252,22 @@ def table4_runs(progress: Progress | None = None, fused: bool = True,
             except HdfrmsError as exc:
                 raise HdfrmsError(f"table4 duration_s = {duration_s:g} s cuts case {case} "
                                   f"short: its {exc}") from None
-    if fused:
-        from hdfrms_mj.sweep.cases import run_cases
+    return {case: configure(case, fidelity=fidelity, preset=preset, duration_s=duration_s)
+            for case in TABLE4_CASES}
 
-        metrics = run_cases(TABLE4_CASES, progress=progress is not None, fidelity=fidelity,
-                            preset=preset, duration_s=duration_s)
-    else:
-        changes = {k: v for k, v in (("fidelity", fidelity), ("preset", preset),
-                                     ("duration_s", duration_s)) if v is not None}
-        metrics = {case: run_once(dataclasses.replace(load_scenario(case), **changes),
-                                  fused=False, progress=progress).metrics
-                   for case in TABLE4_CASES}
+
+def table4_runs(progress: Progress | None = None, fused: bool = True,
+                fidelity: str | None = None, preset: str | None = None,
+                duration_s: float | None = None) -> Table4:
+    """Run the six Table 4 cases (:func:`table4_cases`) in this process, one after the other
+    (``fused=False``: through the general loop). The sweep engine runs the same cases on Ray
+    workers (:func:`hdfrms_mj.sweep.cases.table4_on_workers`), with the same numbers."""
+    metrics = {}
+    for case, s in table4_cases(fidelity, preset, duration_s).items():
+        try:
+            metrics[case] = run_once(s, fused=fused, progress=progress).metrics
+        except DivergenceError as exc:
+            raise exc.again(f"{case}: {exc}") from None
+        except HdfrmsError as exc:
+            raise HdfrmsError(f"{case}: {exc}") from None
     return Table4(TABLE4_CASES, metrics, PAPER_TABLE4, fidelity, preset, duration_s)

@@ -1,11 +1,11 @@
 """The sweep engine on Ray: a local instance or a cluster, tasks that are chunks of runs.
 
 - :func:`session`: without an address, a new local Ray instance with ``workers`` CPUs (never
-  a cluster found on the machine), stopped at the end; with ``auto``, ``HOST:PORT`` or
-  ``ray://HOST:PORT``, that cluster (its address is checked first, so an unreachable one
-  ends in one line within seconds). A Ray this process has already started (a notebook's
-  own ``ray.init()``, or an enclosing :func:`session`) is used as it is and left running:
-  its worker count and environment are its own.
+  a cluster found on the machine, never with its dashboard unless asked), stopped at the
+  end; with ``auto``, ``HOST:PORT`` or ``ray://HOST:PORT``, that cluster (its address is
+  checked first, so an unreachable one ends in one line within seconds). A Ray this process
+  has already started (a notebook's own ``ray.init()``, or an enclosing :func:`session`) is
+  used as it is and left running: its worker count and environment are its own.
 - Every worker runs one thread (``OMP/OPENBLAS/MKL/NUMEXPR/NUMBA_NUM_THREADS=1`` through the
   job's ``runtime_env``) and stays alive between tasks, so the numba kernels are loaded from
   the on-disk cache once per worker, not once per run.
@@ -87,9 +87,11 @@ def _first_line(exc: BaseException) -> str:
 
 
 @contextmanager
-def session(workers: int | None = None, address: str | None = None):
+def session(workers: int | None = None, address: str | None = None, dashboard: bool = False):
     """Ray for the duration of the block: a local instance or the cluster at ``address``
-    (without an address, the Ray this process is already connected to, if any)."""
+    (without an address, the Ray this process is already connected to, if any). A local
+    instance starts without Ray's dashboard unless ``dashboard`` asks for it (a cluster's
+    dashboard is the cluster's)."""
     ray = require_ray()
     if not address and ray.is_initialized():
         yield ray  # not ours to start or stop
@@ -101,7 +103,8 @@ def session(workers: int | None = None, address: str | None = None):
             ray.init(address=address, runtime_env=runtime_env(), logging_level=logging.ERROR,
                      log_to_driver=False)
         else:
-            ray.init(address="local", num_cpus=workers or local_cpus(), include_dashboard=False,
+            ray.init(address="local", num_cpus=workers or local_cpus(),
+                     include_dashboard=bool(dashboard),
                      object_store_memory=OBJECT_STORE_BYTES, runtime_env=runtime_env(),
                      logging_level=logging.ERROR, log_to_driver=False)
     except Exception as exc:  # Ray's own errors (ConnectionError, RuntimeError, ...)

@@ -1,8 +1,9 @@
 """One run of a sweep, on whatever process runs it: ``run_one(spec) -> row``.
 
 The row is the run's metrics (the ``metrics.json`` of ``hdfrms run``) with its axis values and
-a status: ``ok``; ``diverged`` (a :class:`~hdfrms_mj.errors.DivergenceError`, with the time
-``diverged_at_s`` and the place ``diverged_where`` taken from its message); ``error`` (an
+a status: ``ok``; ``diverged`` (a :class:`~hdfrms_mj.errors.DivergenceError`, with its fields:
+the time ``diverged_at_s``, the step ``diverged_step``, the place ``diverged_where`` and the
+readings ``diverged_state``); ``error`` (an
 :class:`~hdfrms_mj.errors.HdfrmsError`); or ``failed`` (any other exception, with its type),
 so that one bad run never stops a sweep. ``wall_time_s`` is the run's whole cost in s
 (building the model and the controller included).
@@ -11,7 +12,6 @@ so that one bad run never stops a sweep. ``wall_time_s`` is the run's whole cost
 from __future__ import annotations
 
 import dataclasses
-import re
 import time
 
 from hdfrms_mj.errors import DivergenceError, HdfrmsError
@@ -19,24 +19,15 @@ from hdfrms_mj.sweep import presets
 from hdfrms_mj.sweep.scenario import RunSpec
 
 OK, DIVERGED, ERROR, FAILED = "ok", "diverged", "error", "failed"
-_TIME = re.compile(r"\bt = ([-+0-9.eE]+) s")
-_WHERE = re.compile(r"actuator (\w+)|huge [\w ]+? at ([\w ]+?)(?: \(|$)")
 
 
 def execute(scenario, options: dict) -> dict:
-    """The metrics of one run through the project's Python API (``hdfrms_mj.api.run``): the
-    one adapter between the engine and the simulator."""
-    from hdfrms_mj.api import run
+    """The metrics of one run of the runs layer (:func:`hdfrms_mj.runs.results.run_once` on
+    the checked scenario, what ``hdfrms_mj.api.run`` runs): the one adapter between the
+    engine and the simulator."""
+    from hdfrms_mj.runs.results import configure, run_once
 
-    return run(scenario, controller=scenario.controller, **options).metrics
-
-
-def divergence_place(message: str) -> tuple[float | None, str]:
-    """(time in s, actuator or joint) named by a DivergenceError's message."""
-    t = _TIME.search(message)
-    where = _WHERE.search(message)
-    return (float(t.group(1)) if t else None,
-            (where.group(1) or where.group(2)) if where else "")
+    return run_once(configure(scenario), controller_options=options).metrics
 
 
 def _one_line(text: str) -> str:
@@ -50,7 +41,8 @@ def run_one(spec: RunSpec) -> dict:
     row = {"run_id": spec.run_id, "values": spec.values, "repeat": spec.repeat,
            "seed": scenario.seed, "controller": scenario.controller,
            "preset": spec.preset_label, "status": OK, "message": "",
-           "diverged_at_s": None, "diverged_where": "", "metrics": None}
+           "diverged_at_s": None, "diverged_step": None, "diverged_where": "",
+           "diverged_state": None, "metrics": None}
     try:
         if spec.preset_toml:
             scenario = dataclasses.replace(scenario,
@@ -60,7 +52,8 @@ def run_one(spec: RunSpec) -> dict:
         row["metrics"] = metrics
     except DivergenceError as exc:
         row["status"], row["message"] = DIVERGED, _one_line(str(exc))
-        row["diverged_at_s"], row["diverged_where"] = divergence_place(str(exc))
+        row["diverged_at_s"], row["diverged_step"] = exc.time_s, exc.step
+        row["diverged_where"], row["diverged_state"] = exc.where, exc.state
     except HdfrmsError as exc:
         row["status"], row["message"] = ERROR, _one_line(str(exc))
     except Exception as exc:  # a bug in one run must not stop the others; it is reported
