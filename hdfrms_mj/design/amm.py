@@ -296,6 +296,7 @@ def simulate_hydraulic(model: AssumedModeModel, preset, x0, t_end: float, curren
     from scipy.integrate import solve_ivp
 
     from hdfrms_mj.design.actuator_model import actuator_model, moment_arms, piston_area
+    from hdfrms_mj.plant.hydraulics_paper import force_law
 
     act = actuator_model(preset)
 
@@ -307,8 +308,8 @@ def simulate_hydraulic(model: AssumedModeModel, preset, x0, t_end: float, curren
         cur = np.asarray(current(t, x, xd, force), float)
         J = arms(x[:3])
         ap = piston_area(act, cur)
-        fdot = act.stiffness * (ap * act.flow_gain * cur - act.leakage * force
-                                - ap * ap * J * xd[:3])
+        fdot, _ = force_law(act.stiffness, ap, act.flow_gain, act.leakage, cur, force, J,
+                            xd[:3])
         return np.concatenate([xd, model.accelerations(x, xd, J * force), fdot])
 
     x0 = np.asarray(x0, float)

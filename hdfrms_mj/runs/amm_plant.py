@@ -41,6 +41,7 @@ from hdfrms_mj.design.amm import AssumedModeModel, holding_currents
 from hdfrms_mj.design.modal import ModalEstimator
 from hdfrms_mj.errors import DivergenceError
 from hdfrms_mj.params import Preset
+from hdfrms_mj.plant.hydraulics_paper import force_law
 from hdfrms_mj.plant.model import TIMESTEP_S, build
 from hdfrms_mj.plant.payload import PayloadSchedule
 
@@ -102,7 +103,9 @@ class AmmPlant:
         M, bias, grav = amm.dynamics(x, v)
         J = moment_arms(self.actuators, x[:3])
         ap = piston_area(act, current)
-        c, kct = act.stiffness, act.leakage
+        # the paper-fidelity law over the step: h dF/dt at its start and its coefficients
+        rate, (_, leak, velocity) = force_law(h * act.stiffness, ap, act.flow_gain,
+                                              act.leakage, current, force, J, v[:3])
         K, D = amm.K, amm.D
         lhs = np.zeros((8, 8))
         rhs = np.zeros(8)
@@ -115,9 +118,9 @@ class AmmPlant:
         rhs[3:5] -= K @ (x[3:5] + 0.5 * h * v[3:5]) + D @ v[3:5]
         rhs[:5] *= h
         # dF = h c [A_p K_q K_i I - K_ct (F + dF) - A_p^2 J (theta_dot + dtheta_dot)]
-        lhs[5:8, 5:8] = np.diag(1.0 + h * c * kct)
-        lhs[5:8, :3] = np.diag(h * c * ap * ap * J)
-        rhs[5:8] = h * c * (ap * act.flow_gain * current - kct * force - ap * ap * J * v[:3])
+        lhs[5:8, 5:8] = np.diag(1.0 + leak)
+        lhs[5:8, :3] = np.diag(velocity)
+        rhs[5:8] = rate
         d = np.linalg.solve(lhs, rhs)
         return d[:5], d[5:8]
 
