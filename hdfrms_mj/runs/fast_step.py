@@ -111,18 +111,19 @@ def run_steps(n0, n1, plant, ctl_step, ctl_state, loop, log, row):
     step, next log row, code): code 0 ran through, :data:`DONE` reached step ``loop.last``
     (after its log row), else the plant step's status (its step is the returned one minus 1).
     """
-    every = log.every
+    every, dt, last, draw_row, current = log.every, loop.dt, loop.last, loop.draw_row, \
+        loop.current
     for n in range(n0, n1):
-        t = n * loop.dt
-        d = loop.draw_row[n]
+        t = n * dt
+        d = draw_row[n]
         if d >= 0:
             _uncertainty(t, d, loop)
         pre(t, n == 0, plant, ctl_step, ctl_state, loop)
         if n % every == 0:
             row = write_row(log, row, t)
-        if n == loop.last:
+        if n == last:
             return n + 1, row, DONE
-        status = compiled.plant_step(plant, loop.current)
+        status = compiled.plant_step(plant, current)
         if status != compiled.OK:
             return n + 1, row, status
     return n1, row, 0
