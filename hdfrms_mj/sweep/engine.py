@@ -32,8 +32,8 @@ from contextlib import contextmanager
 from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.sweep.runner import run_one
 
-INSTALL = ('hdfrms sweep needs Ray, which is not installed: pip install "hdfrms-mj[sweep]" '
-           '(or pip install "ray[default]>=2.9")')
+INSTALL = ('the sweep engine (hdfrms sweep, table4 --workers or --address) needs Ray, which is '
+           'not installed: pip install "hdfrms-mj[sweep]" (or pip install "ray[default]>=2.9")')
 THREAD_ENV = {key: "1" for key in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                                     "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS",
                                     "NUMBA_NUM_THREADS")}
