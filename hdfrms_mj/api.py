@@ -40,9 +40,21 @@ from hdfrms_mj.runs.results import (
 )
 from hdfrms_mj.runs.scenarios import Scenario, load_scenario, shipped_scenarios
 
+# the other commands (hdfrms_mj/api_tools.py, api_studies.py), kept in two short lines each
+# isort: off
+from hdfrms_mj.api_studies import (Baselines, LearningStarts, SweepResult, baselines, demo,
+                                   learning_starts, sweep)
+from hdfrms_mj.api_tools import (Bench, ModelSummary, RigResult, Validation, bench,
+                                 feasibility, model, rig, validate, view)
+# isort: on
+
 __all__ = ["Comparison", "RunResult", "Table4", "compare_amm", "compare_controllers",
            "compare_switching", "configure", "load_log", "render", "run", "scenarios", "study",
-           "table4"]
+           "table4",
+           # api_tools, api_studies
+           "Baselines", "Bench", "LearningStarts", "ModelSummary", "RigResult", "SweepResult",
+           "Validation", "baselines", "bench", "demo", "feasibility", "learning_starts",
+           "learning_study", "model", "rig", "sweep", "validate", "view"]
 
 Progress = Callable[[str, float, float], None]
 PLANTS = ("mujoco", "amm")

@@ -1,5 +1,5 @@
 """``hdfrms baselines``: the suite's baseline table, its arguments (registered by
-hdfrms_mj.cli; the table itself is :func:`hdfrms_mj.suite.baselines.report`).
+hdfrms_mj.cli; the table itself is :func:`hdfrms_mj.api.baselines`).
 
 Outside the suite package on purpose: importing ``hdfrms_mj.suite`` loads dm_control and the
 arm's model (about 2 s), which every ``hdfrms`` command would pay to build its arguments."""
@@ -64,6 +64,10 @@ def _steps(text: str) -> int:
 
 def cmd_baselines(args) -> int:
     """The suite's baseline table over seeded episodes; docs/suite.md."""
-    from hdfrms_mj.suite.baselines import report
+    from hdfrms_mj import api
 
-    return report(args.task, args.seeds, args.out, args.steps, args.policies, args.agent_seeds)
+    result = api.baselines(args.task, seeds=args.seeds, steps=args.steps,
+                           policies=args.policies, agent_seeds=args.agent_seeds,
+                           out_dir=args.out)
+    print(result.text(), end="")
+    return 0

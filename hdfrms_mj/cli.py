@@ -31,8 +31,9 @@ from hdfrms_mj.arguments import (
 )
 from hdfrms_mj.baselines_cli import TASKS, add_baselines_parser
 from hdfrms_mj.errors import HdfrmsError
-from hdfrms_mj.outputs.files import check_output_dir
+from hdfrms_mj.learning_cli import add_learning_parser
 from hdfrms_mj.outputs.progress import ProgressBars
+from hdfrms_mj.sweep_cli import add_sweep_parser
 
 CONTROLLERS = ("composite", "asmc", "pid")
 FIDELITIES = ("paper", "physical")
@@ -125,162 +126,60 @@ def cmd_table4(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    """Closed-loop cost against bare mj_step (or, with --sweep, the sweep engine's)."""
-    if args.sweep:
-        from hdfrms_mj.sweep.cli import cmd_bench_sweep
+    """Closed-loop cost against bare mj_step (or the suite's, or the sweep engine's)."""
+    from hdfrms_mj import api
 
-        return cmd_bench_sweep(args)
-    if args.suite:
-        from hdfrms_mj.tools.bench import report_suite
-
-        return report_suite(args.task, args.steps, args.json)
-    from hdfrms_mj.tools.bench import report
-
-    return report(args.steps, args.json)
+    result = api.bench(steps=args.steps, suite=args.suite, sweep=args.sweep, task=args.task,
+                       json_path=args.json)
+    print(result.text())
+    return 0
 
 
 def cmd_model(args) -> int:
     """Write the generated MJCF and print a summary."""
-    import mujoco
+    from hdfrms_mj import api
 
-    from hdfrms_mj.design.beam import CLAMPED, PINNED
-    from hdfrms_mj.outputs.files import all_or_nothing, write_text
-    from hdfrms_mj.params import load_preset
-    from hdfrms_mj.plant.linear import link3_frequencies_hz
-    from hdfrms_mj.plant.model import build
-
-    preset = load_preset(args.preset)
-    arm = build(preset, args.segments, args.payload)
-    with all_or_nothing():
-        write_text(args.xml, arm.xml)
-        try:
-            mujoco.MjModel.from_xml_path(str(args.xml))  # what a user will do with it
-        except ValueError as exc:
-            raise HdfrmsError("the written model does not load back ("
-                              + "; ".join(str(exc).split("\n")) + ")") from None
-    n = min(2, arm.segments) if arm.segments > 1 else 1
-    free = link3_frequencies_hz(arm, PINNED, n)
-    locked = link3_frequencies_hz(arm, CLAMPED, n)
-    m = arm.model
-    summary = {
-        "preset": preset.name,
-        "segments": arm.segments,
-        "payload_kg": float(m.body_mass[arm.payload_body]),
-        "total_mass_kg": float(m.body_mass.sum()),
-        "dof": int(m.nv),
-        "timestep_s": float(m.opt.timestep),
-        "link3_hz_theta3_free": [round(float(f), 4) for f in free],
-        "link3_hz_theta3_locked": [round(float(f), 4) for f in locked],
-        "xml": str(args.xml),
-    }
-    if args.json:
-        print(json.dumps(summary, indent=2))
-    else:
-        print(f"wrote {args.xml}  (preset {preset.name}, N = {arm.segments} segments)")
-        print(f"  total mass        {summary['total_mass_kg']:.3f} kg "
-              f"(payload {summary['payload_kg']:g} kg)")
-        print(f"  degrees of freedom {m.nv}  (theta1-3 + {arm.segments} link-3 hinges)")
-        print("  link 3 bending, theta3 free   " + " / ".join(f"{f:.3f}" for f in free) + " Hz")
-        print("  link 3 bending, theta3 locked " + " / ".join(f"{f:.3f}" for f in locked) + " Hz")
+    summary = api.model(args.preset, segments=args.segments, payload_kg=args.payload,
+                        xml_path=args.xml)
+    print(json.dumps(summary.as_dict(), indent=2) if args.json else summary.text())
     return 0
 
 
 def cmd_feasibility(args) -> int:
     """Actuator demand against capacity along the paper's trajectory (H4)."""
-    from hdfrms_mj.outputs.files import write_json
-    from hdfrms_mj.params import load_preset
-    from hdfrms_mj.tools.feasibility import feasibility, report_lines
+    from hdfrms_mj import api
 
-    report = feasibility(load_preset(args.preset), args.payload)
-    print("\n".join(report_lines(report)))
-    if args.json:
-        write_json(args.json, report.as_dict())
+    report = api.feasibility(args.preset, args.payload, json_path=args.json)
+    print(report.text())
     return 0
 
 
 def cmd_validate(args) -> int:
     """MuJoCo chain against the assumed-mode model and exact beam theory."""
-    from hdfrms_mj.outputs.files import ensure_writable_dir, write_json
-    from hdfrms_mj.params import load_preset
-    from hdfrms_mj.tools import validate
+    from hdfrms_mj import api
 
-    preset = load_preset(args.preset)
-    if args.report:
-        ensure_writable_dir(args.report)
-    result = validate.run(preset, args.report, progress=lambda msg: print(f"  {msg}",
-                                                                          flush=True))
-    from hdfrms_mj.outputs.validation_report import summary_markdown
-
-    print(summary_markdown(result))
-    if args.json:
-        write_json(args.json, result)
+    result = api.validate(args.preset, report_dir=args.report, json_path=args.json,
+                          progress=lambda msg: print(f"  {msg}", flush=True))
+    print(result.text())
     return 0
-
-
-def _check_rig_steps(duration_s: float, dt_s: float) -> None:
-    """A rig run of at most inputs.MAX_DURATION_S and inputs.MAX_STEPS steps of dt_s."""
-    inputs.duration_s(duration_s, "rig [run] duration_s")
-    if duration_s / dt_s > inputs.MAX_STEPS:
-        raise HdfrmsError(f"rig run of {duration_s:g} s in steps of {dt_s:g} s would take "
-                          f"{duration_s / dt_s:.3g} steps (at most {inputs.MAX_STEPS}): "
-                          "a larger dt_s")
 
 
 def cmd_rig(args) -> int:
     """The one-cylinder test rig (issue 8)."""
-    import numpy as np
+    from hdfrms_mj import api
 
-    from hdfrms_mj.outputs.files import atomic_write, output_folder, write_json
-    from hdfrms_mj.tools import rig
-
-    inputs.parse_toml(inputs.read_text(args.file, "rig file"), f"rig file {args.file}")
-    spec = rig.load_rig(args.file)
-    dt = args.dt
-    if dt is not None and dt > spec.run["duration_s"]:
-        raise HdfrmsError(f"--dt {dt:g} must be shorter than the run")
-    _check_rig_steps(spec.run["duration_s"], spec.run["dt_s"] if dt is None else dt)
-    if args.reference and not spec.ideal:
-        raise HdfrmsError("--reference solves the ideal rig only: remove the optional effects")
-    names = ["rig.npz", "rig.json", "rig.png"] + (["reference.npz"] if args.reference else [])
-    check_output_dir(args.out, names)  # before the run
-    run = rig.simulate(spec, dt)
-    summary = rig.summary(run)  # us per step beside a bare mj_step of the same model
-    ref = None
-    if args.reference:
-        ref = rig.reference(spec, run.t)
-        summary["reference_wall_time_s"] = ref.wall_time_s
-        summary["max_angle_error_rad"] = float(np.abs(run.theta - ref.theta).max())
-        summary["max_pressure_error_pa"] = float(max(np.abs(run.p1 - ref.p1).max(),
-                                                     np.abs(run.p2 - ref.p2).max()))
-    from hdfrms_mj.outputs.rig_plot import plot_rig
-
-    with output_folder(args.out, names) as out:
-        if ref is not None:
-            atomic_write(out / "reference.npz", lambda p: np.savez(p, **ref.as_arrays()))
-        atomic_write(out / "rig.npz", lambda p: np.savez(p, **run.as_arrays()))
-        write_json(out / "rig.json", summary)
-        if args.json:
-            write_json(args.json, summary)
-        plot_rig(run, ref, out / "rig.png")
-    print(f"rig {spec.source}: {run.steps} steps of {run.dt_s:g} s in {run.wall_time_s:.2f} s "
-          f"({summary['us_per_step']:.2f} us/step against {summary['bare_us_per_step']:.2f} us "
-          f"for a bare mj_step of the same model: x{summary['ratio_to_bare']:.2f})")
-    if ref is not None:
-        print(f"  against the SciPy reference: angle {summary['max_angle_error_rad']:.2e} rad, "
-              f"pressure {summary['max_pressure_error_pa'] / 1e3:.2f} kPa (max)")
-    written = [out / name for name in names] + ([args.json] if args.json else [])
-    print("  wrote " + ", ".join(str(p) for p in written))
+    result = api.rig(args.file, dt_s=args.dt, reference=args.reference, out_dir=args.out,
+                     json_path=args.json)
+    print(result.text())
     return 0
 
 
 def cmd_view(args) -> int:
     """Serve a saved run in MuJoCo Studio's web viewer (playback, no simulation)."""
-    from hdfrms_mj.outputs.run_log import load_run_log
-    from hdfrms_mj.viewer.serve import serve
+    from hdfrms_mj import api
 
-    log = load_run_log(args.log)  # every problem with the file ends here, before serving
-    serve(log, args.log, host=args.host, port=args.port, open_browser=not args.no_browser,
-          playing=not args.paused)
+    api.view(args.log, host=args.host, port=args.port, open_browser=not args.no_browser,
+             playing=not args.paused)
     return 0
 
 
@@ -329,11 +228,7 @@ def _run_options(p: argparse.ArgumentParser, with_scenario: bool = True) -> None
                    help="deflection factor in the video (0 < x <= 1000)")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="hdfrms",
-                     description="Hydraulic-driven flexible robotic manipulator in MuJoCo.")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-
+def _model_parser(sub) -> None:
     p = sub.add_parser("model", help="write the generated MJCF and print its summary")
     _preset(p)
     p.add_argument("--segments", type=segments, default=10,
@@ -344,6 +239,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=cmd_model)
 
+
+def _feasibility_parser(sub) -> None:
     p = sub.add_parser("feasibility", help="actuator demand against capacity along a trajectory")
     _preset(p)
     p.add_argument("--payload", type=payload_kg, default=600.0,
@@ -351,18 +248,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", type=json_file, help="also write the report as JSON to this file")
     p.set_defaults(func=cmd_feasibility)
 
+
+def _scenarios_parser(sub) -> None:
     p = sub.add_parser("scenarios", help="list the named scenarios")
     p.set_defaults(func=cmd_scenarios)
 
+
+def _run_parser(sub) -> None:
     p = sub.add_parser("run", help="run a scenario: metrics.json, log.npz, plots, video")
     _run_options(p)
     p.add_argument("--out", type=output_dir, required=True, help="output folder")
     p.set_defaults(func=cmd_run)
 
-    from hdfrms_mj.learning_cli import add_learning_parser
 
-    add_learning_parser(sub)
-
+def _demo_parser(sub) -> None:
     p = sub.add_parser("demo", help="the headline run: 600 kg, uncertainty, composite control")
     _run_options(p, with_scenario=False)
     p.add_argument("--out", type=output_dir, default="videos/demo",
@@ -371,6 +270,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="simulated seconds (default the scenario's 10; shorter for a quick look)")
     p.set_defaults(func=cmd_demo)
 
+
+def _render_parser(sub) -> None:
     p = sub.add_parser("render", help="replay a saved run into a video")
     p.add_argument("log", help="log.npz of hdfrms run")
     p.add_argument("--out", type=mp4_file, required=True, help="the .mp4 to write")
@@ -378,6 +279,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="deflection factor (0 < x <= 1000)")
     p.set_defaults(func=cmd_render)
 
+
+def _view_parser(sub) -> None:
     p = sub.add_parser("view", help="play a saved run back in the browser (MuJoCo Studio)")
     p.add_argument("log", help="log.npz of hdfrms run")
     p.add_argument("--host", default="127.0.0.1",
@@ -388,6 +291,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--paused", action="store_true", help="start paused on the first frame")
     p.set_defaults(func=cmd_view)
 
+
+def _table4_parser(sub) -> None:
     p = sub.add_parser("table4", help="the six Table 4 cases, ours beside the paper's")
     p.add_argument("--fidelity", choices=FIDELITIES,
                    help="hydraulic fidelity of every case (default: the cases', paper)")
@@ -398,6 +303,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", type=json_file, help="write the numbers to this file")
     p.set_defaults(func=cmd_table4)
 
+
+def _bench_parser(sub) -> None:
     p = sub.add_parser("bench", help="throughput against bare MuJoCo stepping")
     p.add_argument("--json", type=json_file, help="write the numbers to this file")
     p.add_argument("--steps", type=steps, default=5000,
@@ -411,12 +318,8 @@ def build_parser() -> argparse.ArgumentParser:
                    choices=TASKS)
     p.set_defaults(func=cmd_bench)
 
-    add_baselines_parser(sub)
 
-    from hdfrms_mj.sweep.cli import add_sweep_parser
-
-    add_sweep_parser(sub)
-
+def _rig_parser(sub) -> None:
     p = sub.add_parser("rig", help="one cylinder lifting one rigid boom, from a TOML file")
     p.add_argument("file", help="rig description (see examples/rig_boom.toml)")
     p.add_argument("--out", type=output_dir, required=True, help="output folder")
@@ -427,11 +330,28 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also write the summary (us per step, bare mj_step, ratio) here")
     p.set_defaults(func=cmd_rig)
 
+
+def _validate_parser(sub) -> None:
     p = sub.add_parser("validate", help="MuJoCo chain against the AMM and exact beam theory")
     _preset(p)
     p.add_argument("--json", type=json_file, help="write the records as JSON to this file")
     p.add_argument("--report", type=output_dir, help="folder for plots and a Markdown summary")
     p.set_defaults(func=cmd_validate)
+
+
+# every command's arguments, in the order of ``hdfrms --help``
+COMMANDS = (_model_parser, _feasibility_parser, _scenarios_parser, _run_parser,
+            add_learning_parser, _demo_parser, _render_parser, _view_parser, _table4_parser,
+            _bench_parser, add_baselines_parser, add_sweep_parser, _rig_parser,
+            _validate_parser)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="hdfrms",
+                     description="Hydraulic-driven flexible robotic manipulator in MuJoCo.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for add in COMMANDS:
+        add(sub)
     return parser
 
 

@@ -29,18 +29,9 @@ def cmd_learning(args) -> int:
 
     scenario = api.configure(args.scenario, fidelity=args.fidelity, preset=args.preset)
     if args.starts:
-        from hdfrms_mj.outputs.files import output_folder, write_json
-        from hdfrms_mj.runs.learning import parse_starts, start_sweep
-
-        starts = parse_starts(args.starts)
-        found = start_sweep(scenario, starts, payload_kg=args.payload,
-                            duration_s=args.duration)
-        with output_folder(args.out, ["starts.json"]) as out:
-            write_json(out / "starts.json", found)
-        for start, m in found.items():
-            print(start, m.get("diverged") or f"weight error {m['weight_error_start']:.3f} -> "
-                  f"{m['weight_error_end']:.2e}, drift {m['weight_error_drift_last_5s']:.1e}"
-                  f"{'' if m['converged'] else ' (not converged)'}")
+        found = api.learning_starts(scenario, args.starts, payload_kg=args.payload,
+                                    duration_s=args.duration, out_dir=args.out)
+        print(found.text())
         return 0
     study = api.learning_study(scenario, payload_kg=args.payload,
                                duration_s=args.duration, out_dir=args.out)

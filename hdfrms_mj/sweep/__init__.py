@@ -7,7 +7,7 @@
 - :mod:`hdfrms_mj.sweep.engine`: Ray (local or a cluster), chunked tasks, retries, progress.
 - :mod:`hdfrms_mj.sweep.store`: rows written atomically, ``--resume``, ``results.csv``.
 - :mod:`hdfrms_mj.sweep.report`: ``summary.md``, the heatmap and the box plots.
-- :mod:`hdfrms_mj.sweep.cli`, :mod:`hdfrms_mj.sweep.bench`: the command and its throughput;
+- :mod:`hdfrms_mj.sweep.bench`: the engine's throughput (the command: hdfrms_mj/sweep_cli.py);
   :mod:`hdfrms_mj.sweep.cases`: named scenarios through the engine (`hdfrms table4`).
 
 Ray is optional (``pip install "hdfrms-mj[sweep]"``); only the engine imports it (and

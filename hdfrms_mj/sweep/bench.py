@@ -76,3 +76,16 @@ def bench_sweep(runs: int = 16, duration_s: float = 3.0) -> dict:
             "cost_10s_run_s": cost_10s, "overhead_fraction_10s": overhead / cost_10s,
             "identical_on_1_and_2": _same_results(rows1, rows2),
             "statuses": sorted({r["status"] for r in rows1 + rows2})}
+
+
+def bench_text(r: dict) -> str:
+    """What ``hdfrms bench --sweep`` prints of :func:`bench_sweep`'s ``r``."""
+    lines = [f"sweep engine, {r['runs']} runs of {r['duration_s']:g} s "
+             f"({r['run_cost_s']:.2f} s each alone):"]
+    lines += [f"  {w} worker{'s' if w > 1 else ' '}: {r[f'runs_per_s_{w}']:.3f} runs/s"
+              for w in (1, 2)]
+    lines.append(f"  speed-up {r['speedup']:.2f}x on {r['cpus']} cores; engine overhead "
+                 f"{1e3 * r['overhead_per_run_s']:.1f} ms per run = "
+                 f"{100 * r['overhead_fraction_10s']:.2f} % of a 10 s run "
+                 f"({r['cost_10s_run_s']:.2f} s); Ray start {r['ray_start_s']:.1f} s (excluded)")
+    return "\n".join(lines)

@@ -126,30 +126,28 @@ def run_bench(steps: int = 5000) -> dict:
                                        "ratio", "segments", "realtime_factor")}}
 
 
-def report(steps: int = 5000, json_path=None) -> int:
-    """``hdfrms bench``: print :func:`run_bench` (and write it to ``json_path``)."""
-    from hdfrms_mj.outputs.files import write_json
-
-    result = run_bench(steps=steps)
+def loop_text(result: dict) -> str:
+    """What ``hdfrms bench`` prints of :func:`run_bench`'s ``result``."""
+    lines = []
     for fidelity, rows in (("paper", result["runs"]), ("physical", result["physical_runs"])):
-        print(f"composite controller, 600 kg, {fidelity} fidelity "
-              f"(preset {PRESETS[fidelity]}):")
+        lines.append(f"composite controller, 600 kg, {fidelity} fidelity "
+                     f"(preset {PRESETS[fidelity]}):")
         for row in rows:
-            print(f"  N = {row['segments']:>2}: bare mj_step {row['bare_us_per_step']:6.1f} us, "
-                  f"closed loop {row['closed_loop_us_per_step']:6.1f} us "
-                  f"(x{row['ratio']:.2f}; CPU time x{row['cpu_ratio']:.2f}; {row['path']}), "
-                  f"real-time factor {row['realtime_factor']:.2f}")
+            lines.append(f"  N = {row['segments']:>2}: bare mj_step "
+                         f"{row['bare_us_per_step']:6.1f} us, closed loop "
+                         f"{row['closed_loop_us_per_step']:6.1f} us (x{row['ratio']:.2f}; CPU "
+                         f"time x{row['cpu_ratio']:.2f}; {row['path']}), real-time factor "
+                         f"{row['realtime_factor']:.2f}")
     b = result["batch"]
-    print(f"batch of {b['batch']} (the plant's hydraulic step, held currents): bare "
-          f"{b['bare_us_per_step']:.1f} us, with hydraulics "
-          f"{b['closed_loop_us_per_step']:.1f} us per run-step (x{b['ratio']:.2f})")
+    lines.append(f"batch of {b['batch']} (the plant's hydraulic step, held currents): bare "
+                 f"{b['bare_us_per_step']:.1f} us, with hydraulics "
+                 f"{b['closed_loop_us_per_step']:.1f} us per run-step (x{b['ratio']:.2f})")
     r = result["rig"]
-    print(f"test rig ({Path(r['file']).name}, {r['steps']} steps, "
-          f"{'compiled' if r['compiled'] else 'Python'} plant step): {r['us_per_step']:.1f} us "
-          f"a step, bare mj_step {r['bare_us_per_step']:.1f} us (x{r['ratio']:.2f})")
-    if json_path:
-        write_json(json_path, result)
-    return 0
+    lines.append(f"test rig ({Path(r['file']).name}, {r['steps']} steps, "
+                 f"{'compiled' if r['compiled'] else 'Python'} plant step): "
+                 f"{r['us_per_step']:.1f} us a step, bare mj_step {r['bare_us_per_step']:.1f} us "
+                 f"(x{r['ratio']:.2f})")
+    return "\n".join(lines)
 
 
 def _agent_rate(env, num_envs: int, steps: int) -> float:
@@ -220,22 +218,17 @@ def _total_rate(rates, steps_per_round: int) -> float:
     return len(rates) * steps_per_round / sum(steps_per_round / r for r in rates)
 
 
-def report_suite(task: str = "track", steps: int = 3000, json_path=None) -> int:
-    """``hdfrms bench --suite``: print :func:`suite_cost` (and write it to ``json_path``)."""
-    from hdfrms_mj.outputs.files import write_json
-
-    r = suite_cost(task, steps=steps)
-    print(f"{r['task']} on {r['cores']} core(s), {r['rounds']} interleaved rounds: bare mj_step "
-          f"x10 {r['bare_mj_step_agent_steps_per_s']:.0f}, physics (plant + mj_step) "
-          f"{r['physics_agent_steps_per_s']:.0f}, one env {r['one_env_agent_steps_per_s']:.0f} "
-          "agent steps/s")
+def suite_text(r: dict) -> str:
+    """What ``hdfrms bench --suite`` prints of :func:`suite_cost`'s ``r``."""
+    lines = [f"{r['task']} on {r['cores']} core(s), {r['rounds']} interleaved rounds: bare "
+             f"mj_step x10 {r['bare_mj_step_agent_steps_per_s']:.0f}, physics (plant + mj_step) "
+             f"{r['physics_agent_steps_per_s']:.0f}, one env "
+             f"{r['one_env_agent_steps_per_s']:.0f} agent steps/s"]
     for row in r["vector"]:
         lo, hi = min(row["speedup_per_round"]), max(row["speedup_per_round"])
         name = (f"make_vec K = {row['num_envs']:>2} ({row['workers']} workers)"
                 if isinstance(row["workers"], int) else
                 f"Gymnasium AsyncVectorEnv K = {row['num_envs']}")
-        print(f"{name}: {row['agent_steps_per_s']:.0f} agent steps/s "
-              f"(x{row['speedup']:.2f} of one env; rounds x{lo:.2f} .. x{hi:.2f})")
-    if json_path:
-        write_json(json_path, r)
-    return 0
+        lines.append(f"{name}: {row['agent_steps_per_s']:.0f} agent steps/s "
+                     f"(x{row['speedup']:.2f} of one env; rounds x{lo:.2f} .. x{hi:.2f})")
+    return "\n".join(lines)

@@ -102,6 +102,16 @@ class FeasibilityReport:
             "joints": [j.as_dict() for j in self.joints],
         }
 
+    def text(self) -> str:
+        """What ``hdfrms feasibility`` prints (:func:`report_lines`)."""
+        return "\n".join(report_lines(self))
+
+    def save(self, path):
+        """Write :meth:`as_dict` as JSON to ``path`` (whole or not at all); return it."""
+        from hdfrms_mj.outputs.files import write_json
+
+        return write_json(path, self.as_dict())
+
 
 def joint_capacity(actuators: ActuatorModel, theta: np.ndarray) -> np.ndarray:
     """Largest torque (n, 3) in N m each actuator can give at poses theta (n, 3) in rad."""
