@@ -93,6 +93,8 @@ def test_model_prints_its_summary(tmp_path, capsys, monkeypatch):
     assert json.loads(printed) == summary.as_dict() == api.model(segments=3).as_dict() | {
         "xml": str(xml)}
     assert summary.dof == 6 and xml.read_text() == summary.xml
+    assert json.loads(printed)["link3_hz_theta3_locked"] == [
+        round(f, 4) for f in summary.link3_hz_theta3_locked]  # 4 decimals of the fields
     printed = _printed(capsys, ["model", "--xml", str(xml), "--segments", "3"])
     assert printed == got[-1].text() + "\n"
     assert f"total mass        {summary.total_mass_kg:.3f} kg" in printed
