@@ -3,7 +3,7 @@
 - the arrows between packages point one way (the CLI on top; controllers never import mujoco
   or the runner; design imports neither mujoco nor outputs; the plant imports no controller and
   no design module);
-- no function over 80 lines, no module over 400 (the CLI only longer by its argument table);
+- no function over 80 lines, no module over 400 (the CLI's argument table included);
 - nothing in the repository points to a file outside it.
 """
 
@@ -19,7 +19,6 @@ PACKAGES = ("hdfrms_mj", "controllers")
 SOURCES = sorted(p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py"))
 MAX_FUNCTION_LINES = 80
 MAX_MODULE_LINES = 400
-ARGUMENT_TABLE = "build_parser"  # the CLI's argparse table, the one allowed exception
 
 
 def _module(path: Path) -> str:
@@ -79,13 +78,11 @@ def _function_lengths(path: Path):
 def test_functions_and_modules_stay_short(path):
     long_functions = [f"{name} (line {line}: {n} lines)"
                       for name, line, n in _function_lengths(path)
-                      if n > MAX_FUNCTION_LINES and name != ARGUMENT_TABLE]
+                      if n > MAX_FUNCTION_LINES]
     assert not long_functions, f"{_module(path)}: functions over {MAX_FUNCTION_LINES} lines: " \
                                f"{long_functions}"
     lines = len(path.read_text().splitlines())
-    table = sum(n for name, _, n in _function_lengths(path) if name == ARGUMENT_TABLE)
-    assert lines - table <= MAX_MODULE_LINES, \
-        f"{_module(path)} has {lines} lines ({table} of argument table), over {MAX_MODULE_LINES}"
+    assert lines <= MAX_MODULE_LINES, f"{_module(path)} has {lines} lines, over {MAX_MODULE_LINES}"
 
 
 def _tracked_text_files():
