@@ -13,9 +13,13 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hdfrms_mj import inputs
 from hdfrms_mj.errors import HdfrmsError
+
+if TYPE_CHECKING:
+    from hdfrms_mj.runs.results import RunResult
 
 __all__ = ["Baselines", "LearningStarts", "SweepResult", "baselines", "demo",
            "learning_starts", "sweep"]
@@ -241,7 +245,7 @@ def learning_starts(scenario="adp-learning", starts: str | list[str] = "random:0
 
 
 def demo(out_dir: PathLike = "videos/demo", *, exaggeration: float = 1.0,
-         duration_s: float | None = None, progress=None):
+         duration_s: float | None = None, progress=None) -> RunResult:
     """The headline run (``hdfrms demo``): uncertain-600kg with the composite controller,
     the same run with sgn switching for currents_sat_vs_sgn.png, and video.mp4, saved to
     ``out_dir``: :func:`hdfrms_mj.api.study`'s RunResult."""

@@ -14,9 +14,13 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hdfrms_mj import inputs
 from hdfrms_mj.errors import HdfrmsError
+
+if TYPE_CHECKING:
+    from hdfrms_mj.tools.feasibility import FeasibilityReport
 
 __all__ = ["Bench", "ModelSummary", "RigResult", "Validation", "bench", "feasibility", "model",
            "rig", "validate", "view"]
@@ -123,7 +127,7 @@ def model(preset="paper", *, segments: int = 10, payload_kg: float = 0.0,
 # -- feasibility, validate ------------------------------------------------------------------
 
 def feasibility(preset="paper", payload_kg: float = 600.0, *,
-                json_path: PathLike | None = None):
+                json_path: PathLike | None = None) -> FeasibilityReport:
     """Actuator demand against capacity along the paper's trajectory (hazard H4;
     ``hdfrms feasibility``): a :class:`~hdfrms_mj.tools.feasibility.FeasibilityReport`
     (``.joints``, ``.feasible``, ``.as_dict()``, ``.save(path)``, ``.text()``), saved to

@@ -224,3 +224,23 @@ def test_sweep_returns_what_it_prints(tmp_path, capsys, monkeypatch, request):
     assert all(p.exists() for p in result.files)
     again = api.sweep(path, out, resume=True)  # every run found done: nothing runs again
     assert again.skipped == 2 and again.ran == 0 and again.rows == result.rows
+
+
+def test_the_readme_lists_every_api_function_with_its_signature():
+    import inspect
+    import re
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("## Python API"):]
+    section = section[:section.index("\n## ", 1)]
+    items = {m.group(1): m.group(0) for m in re.finditer(r"^- `api\.(\w+)\((.*)$", section,
+                                                         flags=re.M)}
+    functions = [n for n in api.__all__ if inspect.isfunction(getattr(api, n))]
+    assert sorted(items) == sorted(functions)
+    for name in functions:  # every parameter, in order, in the function's one line
+        signature = items[name].split(") -> ")[0]
+        at = 0
+        for param in inspect.signature(getattr(api, name)).parameters.values():
+            found = re.compile(rf"[(, ]\*{{0,2}}{param.name}\b").search(signature, at)
+            assert found, f"README: api.{name} lacks {param.name} (after column {at})"
+            at = found.end()
