@@ -345,6 +345,9 @@ def bench(*, steps: int = 5000, suite: bool = False, sweep: bool = False, task: 
     steps = inputs.steps(steps)
     if suite and sweep:
         raise HdfrmsError("bench measures the suite or the sweep engine, not both")
+    if steps < 2 and not (suite or sweep):  # the loop's CPU time is a run's less one step's
+        raise HdfrmsError(f"bench steps {steps} is too few: the closed loop is timed over at "
+                          "least 2 steps")
     target = _json_target(json_path)
     if sweep:
         from hdfrms_mj.sweep.bench import bench_sweep

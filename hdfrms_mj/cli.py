@@ -1,5 +1,5 @@
-"""The ``hdfrms`` command line: it parses arguments, calls :mod:`hdfrms_mj.api` (or the tool a
-command names) and prints.
+"""The ``hdfrms`` command line: each command parses its arguments, calls its function of
+:mod:`hdfrms_mj.api` and prints what that returns (``.text()``, or the JSON of ``.as_dict()``).
 
 Arguments are converted and checked by the parser (``type=`` functions and ``choices=``): a
 bad value ends in one line ``hdfrms: error: argument --steps: ...`` and exit status 2. Every

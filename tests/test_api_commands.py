@@ -169,6 +169,18 @@ def test_bench_returns_what_it_prints(tmp_path, capsys, monkeypatch):
     assert f"{rig['us_per_step']:.1f} us a step" in printed
 
 
+@pytest.mark.parametrize("argv,message", [
+    (["bench", "--steps", "1"], "bench steps 1 is too few: the closed loop is timed over at "
+                                "least 2 steps"),
+    (["bench", "--suite", "--sweep"], "bench measures the suite or the sweep engine, not both"),
+])
+def test_bench_refuses_what_it_cannot_measure(tmp_path, capsys, argv, message):
+    assert main([*argv, "--json", str(tmp_path / "b.json")]) == 2
+    captured = capsys.readouterr()
+    assert captured.err == f"hdfrms: error: {message}\n" and captured.out == ""
+    assert list(tmp_path.iterdir()) == []
+
+
 # -- the studies -----------------------------------------------------------------------------
 
 @pytest.mark.slow  # the suite's import (dm_control) and four short episodes
