@@ -21,6 +21,7 @@ from hdfrms_mj.errors import HdfrmsError
 
 if TYPE_CHECKING:
     from hdfrms_mj.tools.feasibility import FeasibilityReport
+    from hdfrms_mj.tools.rig_spec import RigRun, RigSpec
 
 __all__ = ["Bench", "ModelSummary", "RigResult", "Validation", "bench", "feasibility", "model",
            "rig", "validate", "view"]
@@ -203,9 +204,9 @@ class RigResult:
     SciPy solution of the ideal rig, or None), ``summary`` (steps, times, us per step beside a
     bare mj_step of the same model, the errors against the reference) and ``files``."""
 
-    spec: object
-    run: object
-    reference: object | None
+    spec: RigSpec
+    run: RigRun
+    reference: RigRun | None
     summary: dict
     files: tuple[Path, ...] = ()
 
