@@ -5,7 +5,7 @@
   import neither the sweep nor the API; controllers never import mujoco or the runner; design
   imports neither mujoco nor outputs; the plant imports no controller and no design module),
   and no module comes back to itself round a circle of imports;
-- no function over 80 lines, no module over 400 (the CLI only longer by its argument table);
+- no function over 80 lines, no module over 400 (the CLI's argument table included);
 - nothing in the repository points to a file outside it.
 """
 
@@ -25,7 +25,6 @@ PACKAGES = ("hdfrms_mj", "controllers")
 SOURCES = sorted(p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py"))
 MAX_FUNCTION_LINES = 80
 MAX_MODULE_LINES = 400
-ARGUMENT_TABLE = "build_parser"  # the CLI's argparse table, the one allowed exception
 
 
 def _module(path: Path, root: Path = ROOT) -> str:
@@ -68,11 +67,12 @@ def _in(package: str, name: str) -> bool:
 # logs through the run-log schema and write files), the dm_control suite (beside runs, on the
 # controllers and the plant) and the tools (on runs and the suite).
 _CLI = ("hdfrms_mj.cli", "hdfrms_mj.arguments", "hdfrms_mj.baselines_cli",
-        "hdfrms_mj.learning_cli", "hdfrms_mj.sweep.cli")
-_SWEEP, _API, _TOOLS, _VIEWER, _SUITE, _OUTPUTS = (
-    "hdfrms_mj.sweep", "hdfrms_mj.api", "hdfrms_mj.tools", "hdfrms_mj.viewer",
-    "hdfrms_mj.suite", "hdfrms_mj.outputs")
-_ABOVE_RUNS = (_SWEEP, _API, *_CLI, _TOOLS, _VIEWER, _SUITE)
+        "hdfrms_mj.learning_cli", "hdfrms_mj.sweep_cli")
+_SWEEP, _TOOLS, _VIEWER, _SUITE, _OUTPUTS = (
+    "hdfrms_mj.sweep", "hdfrms_mj.tools", "hdfrms_mj.viewer", "hdfrms_mj.suite",
+    "hdfrms_mj.outputs")
+_API = ("hdfrms_mj.api", "hdfrms_mj.api_tools", "hdfrms_mj.api_studies")
+_ABOVE_RUNS = (_SWEEP, *_API, *_CLI, _TOOLS, _VIEWER, _SUITE)
 _SIMULATION = ("controllers", "hdfrms_mj.design", "hdfrms_mj.plant", "hdfrms_mj.runs")
 _BASE = ("hdfrms_mj.inputs", "hdfrms_mj.params", "hdfrms_mj.trajectory",
          "hdfrms_mj.mujoco_warnings")
@@ -91,17 +91,15 @@ FORBIDDEN = {
     "controllers": ("mujoco", "dm_control", "hdfrms_mj.runs", "hdfrms_mj.plant.plant",
                     "hdfrms_mj.plant.plugin", _OUTPUTS, *_ABOVE_RUNS),
     "hdfrms_mj.runs": _ABOVE_RUNS,  # runs imports neither the sweep nor the API
-    "hdfrms_mj.suite": ("hdfrms_mj.runs", _SWEEP, _API, *_CLI, _TOOLS, _VIEWER),
-    "hdfrms_mj.tools": (_SWEEP, _API, *_CLI, _VIEWER),
-    "hdfrms_mj.sweep": (_API, *_CLI, _TOOLS, _VIEWER, _SUITE),  # the sweep calls the runs
-    "hdfrms_mj.api": _CLI,  # the API sits on the runs and the sweep, under the CLI
+    "hdfrms_mj.suite": ("hdfrms_mj.runs", _SWEEP, *_API, *_CLI, _TOOLS, _VIEWER),
+    "hdfrms_mj.tools": (_SWEEP, *_API, *_CLI, _VIEWER),
+    "hdfrms_mj.sweep": (*_API, *_CLI, _TOOLS, _VIEWER, _SUITE),  # the sweep calls the runs
+    # the API sits on the runs, the sweep, the tools, the suite and the viewer, under the CLI
+    **{api: _CLI for api in _API},
     "hdfrms_mj.outputs": (*_SIMULATION, *_ABOVE_RUNS),  # beside them: logs, models, files
-    "hdfrms_mj.viewer": (*_SIMULATION, _SWEEP, _API, *_CLI, _TOOLS, _SUITE),
-    # the command line: on the API (the API issue narrows it to the API alone)
-    "hdfrms_mj.cli": ("controllers", "hdfrms_mj.runs", _SUITE),
-    "hdfrms_mj.arguments": (*_SIMULATION, _API, _SWEEP),
-    "hdfrms_mj.baselines_cli": ("controllers", "hdfrms_mj.runs"),
-    "hdfrms_mj.learning_cli": ("controllers",),
+    "hdfrms_mj.viewer": (*_SIMULATION, _SWEEP, *_API, *_CLI, _TOOLS, _SUITE),
+    # the command line sits on the API alone (its own modules, the outputs it prints with)
+    **{cli: (*_SIMULATION, _SWEEP, _TOOLS, _VIEWER, _SUITE) for cli in _CLI},
     "hdfrms_mj": (*_ALL, *_BASE),  # the package's __init__: errors alone
 }
 # what an importer may import although a row that applies to it bans the package
@@ -113,12 +111,10 @@ DATA_PACKAGES = ("hdfrms_mj.presets", "hdfrms_mj.scenarios", "hdfrms_mj.sweeps")
 
 
 def _rows(module: str) -> list[str]:
-    """The FORBIDDEN rows that apply to ``module``: its package's (the sweep's command line:
-    the CLI's), or its own; ``hdfrms_mj`` itself (its __init__) has a row of its own."""
+    """The FORBIDDEN rows that apply to ``module``: its package's, or its own; ``hdfrms_mj``
+    itself (its __init__) has a row of its own."""
     if module == "hdfrms_mj":
         return ["hdfrms_mj"]
-    if _in("hdfrms_mj.sweep.cli", module):
-        return ["hdfrms_mj.cli"]
     return [p for p in FORBIDDEN if _in(p, module) and p != "hdfrms_mj"]
 
 
@@ -219,13 +215,15 @@ def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 # runs/learning.py holds both the critic's metrics (which runs/execute.py reads) and the
 # learning study (which runs scenarios through runs/results.py): one circle inside the runs
 # layer, until the two halves are split
-KNOWN_CYCLES = [["hdfrms_mj.runs.execute", "hdfrms_mj.runs.learning",
+# (and the API's studies call api.study, which api re-exports: one circle in the API layer)
+KNOWN_CYCLES = [["hdfrms_mj.api", "hdfrms_mj.api_studies"],
+                ["hdfrms_mj.runs.execute", "hdfrms_mj.runs.learning",
                  "hdfrms_mj.runs.results"]]
 
 
 def test_no_module_imports_itself_round_a_circle():
     """Function-level imports included: closed_loop -> fast_step, never back."""
-    assert import_cycles(_graph()) == KNOWN_CYCLES
+    assert sorted(import_cycles(_graph())) == KNOWN_CYCLES
     planted = _graph()
     planted["hdfrms_mj.runs.fast_step"].add("hdfrms_mj.runs.closed_loop")
     assert ["hdfrms_mj.runs.closed_loop", "hdfrms_mj.runs.fast_step"] in \
@@ -268,13 +266,11 @@ def _function_lengths(path: Path):
 def test_functions_and_modules_stay_short(path):
     long_functions = [f"{name} (line {line}: {n} lines)"
                       for name, line, n in _function_lengths(path)
-                      if n > MAX_FUNCTION_LINES and name != ARGUMENT_TABLE]
+                      if n > MAX_FUNCTION_LINES]
     assert not long_functions, f"{_module(path)}: functions over {MAX_FUNCTION_LINES} lines: " \
                                f"{long_functions}"
     lines = len(path.read_text().splitlines())
-    table = sum(n for name, _, n in _function_lengths(path) if name == ARGUMENT_TABLE)
-    assert lines - table <= MAX_MODULE_LINES, \
-        f"{_module(path)} has {lines} lines ({table} of argument table), over {MAX_MODULE_LINES}"
+    assert lines <= MAX_MODULE_LINES, f"{_module(path)} has {lines} lines, over {MAX_MODULE_LINES}"
 
 
 def _tracked_text_files():
