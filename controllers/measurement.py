@@ -5,7 +5,14 @@ Sensors (all SI): joint encoders and tachometers (theta, theta_dot), pressure tr
 N m for the motor; in physical fidelity also the chamber pressures p1, p2 themselves), and the
 link-3 strain gauges (the N hinge angles and their rates).
 
-The reference is a sinusoid per joint (paper section 5). The tracked reference may leave the
+The reference is a sinusoid per joint (paper section 5, :class:`SinusoidReference`) or any
+piecewise-polynomial reference (:class:`hdfrms_mj.references.piecewise.PiecewiseReference`:
+breakpoints and quintic coefficients per joint, the form every other kind compiles to), both
+evaluated in the compiled step (:func:`reference_step`) with no Python on the hot path. The
+controller's layers use theta_d, its rate and its acceleration only (the slow law's error and
+feedforward, the slow manifold's torque and the velocity-source joints' rate; the servo
+differentiates its force target numerically), so a reference needs those three continuous:
+the piecewise kinds are C^2 at least (C^4 inside a spline). The tracked reference may leave the
 initial state at rest and merge with it critically (:class:`ReferenceState`): with
 s = t / tau, b(t) = (1 + s) e^-s and c(t) = t e^-s,
 
@@ -70,7 +77,8 @@ class SinusoidReference:
         return theta, rate, acc
 
 
-REFERENCE_FIELDS = ("sinusoid", "start_gap", "blend_s", "theta", "rate", "accel")
+REFERENCE_FIELDS = ("sinusoid", "start_gap", "blend_s", "theta", "rate", "accel", "piecewise",
+                    "breaks", "coeffs", "segment")
 
 
 class ReferenceStateType(RecordType):
@@ -81,7 +89,9 @@ class ReferenceState(Record):
     """The tracked reference for the compiled step: ``sinusoid`` (4, 3) offset, amplitude,
     omega, phase rows; ``start_gap`` (2, 3) theta(0) - theta_d(0) and -theta_d_dot(0);
     ``blend_s`` tau (s, 0: no blend); and the values at the last step: ``theta`` theta_r
-    (rad), ``rate`` (rad/s), ``accel`` (rad/s^2), (3,) each."""
+    (rad), ``rate`` (rad/s), ``accel`` (rad/s^2), (3,) each. A piecewise reference
+    (``piecewise`` True) reads ``breaks`` (m + 1,) s and ``coeffs`` (3, m, 6) in place of the
+    sinusoid, ``segment`` (1,) the piece of the last step (the search starts there)."""
 
 
 define_record(ReferenceState, ReferenceStateType, REFERENCE_FIELDS)
@@ -92,10 +102,11 @@ def _new_reference(*fields):
     return ReferenceState(*fields)
 
 
-def reference_state(reference: SinusoidReference, blend_s: float,
+def reference_state(reference, blend_s: float,
                     theta0=None) -> ReferenceState:
-    """The blended reference of ``reference`` from the arm at rest at ``theta0`` (rad); no
-    blend without theta0."""
+    """The blended reference of ``reference`` (a :class:`SinusoidReference` or a piecewise
+    reference, whose ``breaks`` and ``coeffs`` it reads) from the arm at rest at ``theta0``
+    (rad); no blend without theta0."""
     if blend_s < 0 or not math.isfinite(blend_s):
         raise HdfrmsError(f"start_blend_s = {blend_s} must be finite and >= 0 (s)")
     start_gap = np.zeros((2, 3))
@@ -106,14 +117,47 @@ def reference_state(reference: SinusoidReference, blend_s: float,
         th_d, rate_d, _ = reference.at(0.0)
         start_gap[0] = theta0 - th_d  # the arm starts at rest
         start_gap[1] = -rate_d
-    return _new_reference(reference.as_array(), start_gap, float(blend_s), np.zeros(3),
-                          np.zeros(3), np.zeros(3))
+    breaks = getattr(reference, "breaks", None)
+    if breaks is None:
+        sinusoid, piecewise = reference.as_array(), False
+        breaks, coeffs = np.zeros(2), np.zeros((3, 1, 6))
+    else:
+        sinusoid, piecewise = np.zeros((4, 3)), True
+        breaks = np.ascontiguousarray(breaks, float)
+        coeffs = np.ascontiguousarray(reference.coeffs, float)
+    return _new_reference(sinusoid, start_gap, float(blend_s), np.zeros(3), np.zeros(3),
+                          np.zeros(3), piecewise, breaks, coeffs, np.zeros(1, np.int64))
+
+
+@njit(cache=True)
+def _piecewise_step(ref, t):
+    """theta_d, its rate and acceleration of the piecewise reference at t (s) into
+    ref.theta, ref.rate, ref.accel: the piece found from the last one, Horner's rule; held
+    at rest outside [t_0, t_m]."""
+    b, c = ref.breaks, ref.coeffs
+    last = b.shape[0] - 2
+    k = ref.segment[0]
+    while k < last and t >= b[k + 1]:
+        k += 1
+    while k > 0 and t < b[k]:
+        k -= 1
+    ref.segment[0] = k
+    moving = 1.0 if b[0] <= t <= b[last + 1] else 0.0
+    x = min(max(t, b[0]), b[last + 1]) - b[k]
+    for j in range(3):
+        c0, c1, c2, c3, c4, c5 = c[j, k, 0], c[j, k, 1], c[j, k, 2], c[j, k, 3], \
+            c[j, k, 4], c[j, k, 5]
+        ref.theta[j] = c0 + x * (c1 + x * (c2 + x * (c3 + x * (c4 + x * c5))))
+        ref.rate[j] = moving * (c1 + x * (2 * c2 + x * (3 * c3 + x * (4 * c4 + x * 5 * c5))))
+        ref.accel[j] = moving * (2 * c2 + x * (6 * c3 + x * (12 * c4 + x * 20 * c5)))
 
 
 @njit(cache=True)
 def reference_step(ref, t):
     """theta_r, its rate and acceleration at time t (s) into ref.theta, ref.rate, ref.accel
     (see the module docstring)."""
+    if ref.piecewise:
+        _piecewise_step(ref, t)
     blend_tau = ref.blend_s
     bb = bd = bdd = cc = cd = cdd = 0.0
     if blend_tau > 0.0:
@@ -121,6 +165,13 @@ def reference_step(ref, t):
         ex = math.exp(-sb)
         bb, bd, bdd = (1 + sb) * ex, -sb / blend_tau * ex, (sb - 1) / blend_tau**2 * ex
         cc, cd, cdd = t * ex, (1 - sb) * ex, (sb - 2) / blend_tau * ex
+    if ref.piecewise:
+        for j in range(3):
+            gap = ref.start_gap
+            ref.theta[j] += bb * gap[0, j] + cc * gap[1, j]
+            ref.rate[j] += bd * gap[0, j] + cd * gap[1, j]
+            ref.accel[j] += bdd * gap[0, j] + cdd * gap[1, j]
+        return
     for j in range(3):
         a, gap = ref.sinusoid, ref.start_gap  # bound per iteration: one basic block
         arg = a[2, j] * t + a[3, j]

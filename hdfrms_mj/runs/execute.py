@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from hdfrms_mj.params import load_preset
+from hdfrms_mj.references.metrics import move_metrics
 from hdfrms_mj.runs.closed_loop import ClosedLoop, RunConfig, Uncertainty, make_controller
 from hdfrms_mj.runs.learning import learning_run_metrics
 from hdfrms_mj.runs.metrics import run_metrics
@@ -13,11 +14,14 @@ from hdfrms_mj.runs.scenarios import Scenario
 
 def run_config(s: Scenario, plant: str = "mujoco", fused: bool = True) -> RunConfig:
     """The closed loop's configuration of scenario ``s`` on ``plant`` (mujoco or amm)."""
+    preset = load_preset(s.preset)
+    reference = s.reference.build(preset, s.theta0_rad)  # (hdfrms_mj.references.table)
     return RunConfig(plant=plant, fused=fused,
-        preset=load_preset(s.preset), fidelity=s.fidelity, segments=s.segments,
-        payload=s.payload, duration_s=s.duration_s, theta0=s.theta0_rad,
+        preset=preset, fidelity=s.fidelity, segments=s.segments,
+        payload=s.payload, duration_s=s.duration_s,
+        theta0=s.reference.initial_theta(reference, s.theta0_rad),
         uncertainty=Uncertainty(scale=s.uncertainty_scale) if s.uncertainty else None,
-        seed=s.seed)
+        seed=s.seed, reference=reference)
 
 
 def run_scenario(s: Scenario, controller: str | None = None, progress=None,
@@ -43,6 +47,9 @@ def run_scenario(s: Scenario, controller: str | None = None, progress=None,
     }
     if "clipped_fraction" in metrics:  # physical fidelity: do its valves clip at all?
         metrics["current_rating"] = bool(cfg.preset.physical.current_rating)
+    moves = move_metrics(log, cfg.reference)
+    if moves is not None:  # a reference of moves (hdfrms_mj.references.metrics)
+        metrics["reference_moves"] = moves
     learned = learning_run_metrics(ctl, log)
     if learned is not None:  # the critic learns online (controllers/critic_learning.py)
         metrics["critic_learning"] = learned

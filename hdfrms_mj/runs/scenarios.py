@@ -16,6 +16,7 @@ from hdfrms_mj import inputs
 from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.params import check_payload, check_segments
 from hdfrms_mj.plant.payload import KINDS, PayloadSchedule
+from hdfrms_mj.references.table import ReferenceSpec, parse_reference
 
 _KEYS = {"name", "description", "controller", "comparator", "preset", "fidelity", "duration_s",
          "dt_s", "seed", "segments", "theta0_rad", "reference", "payload", "uncertainty",
@@ -41,7 +42,7 @@ class Scenario:
     seed: int
     segments: int
     theta0_rad: tuple
-    reference: str
+    reference: ReferenceSpec  # the checked [reference] table (docs/scenarios.md)
     payload: PayloadSchedule
     uncertainty: bool
     uncertainty_scale: float
@@ -94,22 +95,22 @@ def _validate(s: Scenario, where: str) -> None:
     inputs.name(s.name, f"{where}: name")
     if s.dt_s != 1e-4:
         raise HdfrmsError(f"{where}: dt_s must be 1e-4 (the model's timestep)")
-    if s.reference != "paper":
-        raise HdfrmsError(f"{where}: reference '{inputs.printable(s.reference)}' must be 'paper'")
+    if not isinstance(s.reference, ReferenceSpec):
+        raise HdfrmsError(f"{where}: reference must be a checked [reference] table")
     s.payload.check_within(s.duration_s)
 
 
 def load_scenario(name_or_path: str) -> Scenario:
     if name_or_path in shipped_scenarios():
         text = (resources.files("hdfrms_mj.scenarios") / f"{name_or_path}.toml").read_text()
-        source = f"scenario {name_or_path}"
+        source, folder = f"scenario {name_or_path}", None
     else:
         path = Path(name_or_path)
         if not name_or_path or len(name_or_path) > 4096 or not os.path.lexists(path):
             raise HdfrmsError(f"unknown scenario '{inputs.printable(name_or_path)}' (shipped: "
                               f"{', '.join(shipped_scenarios())}; or a path to a TOML file)")
         text = inputs.read_text(path, "scenario")
-        source = f"scenario {inputs.printable(str(path))}"
+        source, folder = f"scenario {inputs.printable(str(path))}", path.parent
     raw = inputs.parse_toml(text, source)
     for key in raw:
         if key not in _KEYS:
@@ -152,7 +153,8 @@ def load_scenario(name_or_path: str) -> Scenario:
         seed=_number(source, "seed", raw["seed"], integer=True),
         segments=_number(source, "segments", raw["segments"], integer=True),
         theta0_rad=tuple(_number(source, "theta0_rad", v) for v in theta0),
-        reference=str(raw["reference"]), payload=schedule, uncertainty=unc["enabled"],
+        reference=parse_reference(raw["reference"], source, folder), payload=schedule,
+        uncertainty=unc["enabled"],
         uncertainty_scale=_number(source, "[uncertainty] scale", unc["scale"]),
         critic=tuple(sorted(critic.items())))
     _validate(scenario, source)

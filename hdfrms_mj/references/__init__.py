@@ -1,0 +1,1 @@
+"""Reference trajectories theta_d(t) beyond the paper's sinusoids (see docs/scenarios.md)."""
