@@ -51,16 +51,24 @@ def _print_run(result) -> None:
     s, m = result.scenario, result.metrics
     print(f"{s.name}: controller {m['controller']}, {s.preset} preset, {s.fidelity} fidelity")
     print(metrics_text(m, s.fidelity))
+    if "reference_moves" in m:  # a reference of moves (hdfrms_mj.references.metrics)
+        from hdfrms_mj.references.metrics import moves_text
+
+        print(moves_text(m["reference_moves"]))
     print("wrote " + ", ".join(str(p) for p in result.files))
 
 
 # -- commands --------------------------------------------------------------------------------
 
 def cmd_scenarios(args) -> int:
-    """List the shipped scenarios."""
+    """List the shipped scenarios, or print one's file (``--show NAME``)."""
     from hdfrms_mj import api
 
-    del args
+    if args.show is not None:
+        from hdfrms_mj.runs.scenarios import scenario_text
+
+        print(scenario_text(args.show), end="")
+        return 0
     for name, s in api.scenarios().items():
         print(f"{name:<18} {s.description}")
     print("(a path to your own scenario TOML works wherever a name does)")
@@ -251,6 +259,8 @@ def _feasibility_parser(sub) -> None:
 
 def _scenarios_parser(sub) -> None:
     p = sub.add_parser("scenarios", help="list the named scenarios")
+    p.add_argument("--show", metavar="NAME",
+                   help="print a shipped scenario's TOML file (a start for your own)")
     p.set_defaults(func=cmd_scenarios)
 
 

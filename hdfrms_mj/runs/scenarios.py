@@ -75,6 +75,14 @@ def shipped_scenarios() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
+def scenario_text(name: str) -> str:
+    """The TOML text of the shipped scenario ``name`` (``hdfrms scenarios --show``)."""
+    if name not in shipped_scenarios():
+        raise HdfrmsError(f"unknown scenario '{inputs.printable(name)}' (shipped: "
+                          f"{', '.join(shipped_scenarios())})")
+    return (resources.files("hdfrms_mj.scenarios") / f"{name}.toml").read_text()
+
+
 def _number(where, key, value, positive=False, integer=False):
     return inputs.number(value, f"{where} {key}", lo=0 if positive else None,
                          lo_open=positive, integer=integer)
