@@ -199,7 +199,9 @@ def _parse_csv(where, raw, base_dir):
     if not path.is_absolute() and base_dir is not None:
         path = Path(base_dir) / path
     times, angles = read_samples(path)
-    values = {"file": os.fspath(path), "times": times, "angles": angles}
+    # the samples themselves travel with the scenario (a sweep's worker has no user files)
+    values = {"file": os.fspath(path), "times": tuple(times.tolist()),
+              "angles": tuple(tuple(row) for row in angles.tolist())}
     if "smoothing_lam" in raw:
         values["smoothing_lam"] = _num(where, "smoothing_lam", raw["smoothing_lam"], lo=0,
                                        hi=1e6, lo_open=True, unit="s^3")
