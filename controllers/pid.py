@@ -7,6 +7,10 @@ s_j = -sign(J_j) fixed at the initial pose: with the paper's collinear mounts J 
 at theta = 0, where this fixed-sign loop turns into positive feedback (hazard H3). The valve
 is a velocity source (the leakage is tiny), so K_p in 1/rad sets a bandwidth of about
 K_p theta_dot_peak.
+
+The reference: the paper's sinusoid by default, or any reference with ``at(t)`` giving
+(theta_d, rate, acceleration), e.g. the piecewise references of :mod:`hdfrms_mj.references`
+(moves, waypoints, tip paths, CSV samples); the PID reads theta_d and its rate (K_d).
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ class PIDController:
 
     name = "pid"
 
-    def __init__(self, preset: Preset, reference: SinusoidReference | None = None,
+    def __init__(self, preset: Preset, reference=None,
                  kp=(13.0, 16.0, 40.0), ki=(20.0, 20.0, 40.0), kd=(0.0, 0.0, 0.0),
                  dt: float = 1e-4):
         self.reference = reference or SinusoidReference.paper()

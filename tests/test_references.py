@@ -305,3 +305,42 @@ def test_shipped_move_scenarios_build():
         cfg = run_config(load_scenario(name))
         assert len(cfg.reference.moves) >= 2
         assert np.allclose(cfg.reference.at(0.0)[0], cfg.theta0)
+
+
+@pytest.mark.slow
+def test_a_user_file_with_a_reference_runs_end_to_end(tmp_path):
+    """hdfrms run my.toml: the composite controller's compiled step follows the reference
+    (fused loop, physical fidelity) and metrics.json has the moves' metrics."""
+    import json
+
+    text = load_text("pick-and-place-600kg").replace("duration_s = 30.0", "duration_s = 2.0")
+    text = text.replace('name = "pick-and-place-600kg"', 'name = "mine"')
+    path = tmp_path / "my.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "hdfrms_mj.cli", "run", str(path), "--out",
+                           str(out)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "over the moves: rmse" in proc.stdout
+    metrics = json.loads((out / "metrics.json").read_text())
+    moves = metrics["reference_moves"]
+    assert moves["moves_s"][0] == [1.0, 3.5]
+    assert max(moves["rmse_moves"]) < 2e-3
+    log = np.load(out / "log.npz")
+    ref = run_config(load_scenario(str(path))).reference
+    assert np.array_equal(log["theta_ref"], ref.at(log["t"])[0])
+    assert np.max(np.abs(log["theta"] - log["theta_ref"])) < 2e-3  # it followed the move
+
+
+def test_the_pid_baseline_reads_a_piecewise_reference():
+    from controllers.measurement import Measurement
+    from controllers.pid import PIDController
+
+    ref = _build({"kind": "point-to-point", "to_rad": [0.5, 0.3, 0.2], "duration_s": 1.0})
+    pid = PIDController(FEASIBLE, ref)
+    pid.reset(THETA0)
+    m = Measurement(np.array(THETA0), np.zeros(3), np.zeros(3), np.zeros(2), np.zeros(2))
+    at_start = pid(0.0, m).copy()
+    midway = pid(0.5, m)
+    assert np.allclose(at_start, 0.0) and not np.allclose(midway, 0.0)
+    assert pid.reference is ref
