@@ -41,7 +41,7 @@ MOVE_KEYS = {"waypoints": {"to_rad", "duration_s", "dwell_s"},
              "tip-path": {"to_m", "via_m", "duration_s", "dwell_s"}}
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True)
 class ReferenceSpec:
     """A checked ``[reference]`` table: ``kind``, ``start`` ("given": the scenario's
     theta0_rad; "on-reference": theta0 = theta_d(0)), the kind's values (``values``: sorted
@@ -146,7 +146,7 @@ def _limits(where, raw, keys):
             out[k] = _num(where, k, raw[k], lo=0, hi=1e3, lo_open=True, unit="m/s")
         else:
             unit = "rad/s" if k == "max_rate_rad_s" else "rad/s^2"
-            out[k] = np.array(_triple(where, k, raw[k], 1e6, unit, positive=True))
+            out[k] = _triple(where, k, raw[k], 1e6, unit, positive=True)
     return out
 
 
