@@ -113,6 +113,7 @@ def configure(spec: str | os.PathLike | Scenario, *, controller: str | None = No
                               payload_kg=payload_kg, segments=segments,
                               duration_s=duration_s, seed=seed)
     loaded = load_preset(out.preset)  # an unknown or invalid preset fails here, before any work
+    out.reference.build(loaded, out.theta0_rad)  # a reference this arm cannot follow, too
     if out.controller == "pid" and loaded.name == "paper":
         raise HdfrmsError("the pid baseline diverges on the paper preset: run it with "
                           "--preset feasible --fidelity physical (the actuators it is tuned "

@@ -278,15 +278,31 @@ def test_a_csv_of_ten_million_rows_is_refused_before_reading(tmp_path):
         parse_reference({"kind": "csv", "file": str(tmp_path / "rows.csv")}, "test")
 
 
-def test_hostile_files_through_the_cli_write_nothing(tmp_path):
-    (tmp_path / "samples.csv").write_text(HOSTILE["NaN"])
-    path = _scenario(tmp_path, '[reference]\nkind = "csv"\nfile = "samples.csv"\n')
+@pytest.mark.parametrize("case", sorted(HOSTILE) + ["a waypoint outside the joint range"])
+def test_hostile_files_through_the_cli_write_nothing(tmp_path, case, capsys):
+    from hdfrms_mj.cli import main
+
+    if case in HOSTILE:
+        (tmp_path / "samples.csv").write_text(HOSTILE[case])
+        table = '[reference]\nkind = "csv"\nfile = "samples.csv"\n'
+    else:
+        table = ('[reference]\nkind = "waypoints"\n[[reference.move]]\n'
+                 'to_rad = [0.0, 1.2, 0.3]\nduration_s = 2.0\n')
+    path = _scenario(tmp_path, table)
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "hdfrms_mj.cli", "run", str(path), "--out",
-                           str(out)], capture_output=True, text=True, timeout=300)
-    assert proc.returncode != 0
-    assert proc.stderr.count("\n") == 1 and "hdfrms: error:" in proc.stderr, proc.stderr
+    assert main(["run", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("hdfrms: error:"), err
     assert not out.exists()
+
+
+def test_scenarios_show_prints_a_shipped_file(capsys):
+    from hdfrms_mj.cli import main
+
+    assert main(["scenarios", "--show", "pick-and-place-600kg"]) == 0
+    assert capsys.readouterr().out == load_text("pick-and-place-600kg")
+    assert main(["scenarios", "--show", "no-such"]) == 2
+    assert "unknown scenario 'no-such'" in capsys.readouterr().err
 
 
 def test_start_on_the_reference_sets_theta0(tmp_path):

@@ -110,5 +110,7 @@ def check_in_range(preset: Preset, theta, what: str, times=None) -> None:
     if np.any(bad):
         i, j = np.argwhere(bad)[0]
         when = "" if times is None else f" at t = {float(np.asarray(times)[i]):.4g} s"
-        raise HdfrmsError(f"{what}{when}: joint {j + 1} at {th[i, j]:.4g} rad is outside its "
-                          f"range [{rng[j, 0]:.4g}, {rng[j, 1]:.4g}] rad ({preset.name} preset)")
+        raise HdfrmsError(f"{what}{when}: joint {j + 1} at {th[i, j]:.6g} rad is outside its "
+                          f"range [{rng[j, 0]:.6g}, {rng[j, 1]:.6g}] rad ({preset.name} "
+                          "preset: the motor within +-2 pi, the cylinders within their "
+                          "strokes)")

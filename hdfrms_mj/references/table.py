@@ -260,6 +260,10 @@ def _build_paper(spec, preset, theta0):
 
 def _build_joint(spec, preset, theta0):
     start = np.asarray(spec.get("from_rad", theta0), float)
+    kinematics.check_in_range(preset, start, f"reference ({spec.kind}) from_rad")
+    for n, mv in enumerate(spec.get("moves"), 1):
+        kinematics.check_in_range(preset, mv.target, f"reference ({spec.kind}) move {n} "
+                                  "to_rad")
     moves = _timed(spec.get("moves"), start, dict(spec.get("limits")), tip=False)
     ref = paths.joint_moves(start, moves, spec.get("start_s"), spec.kind)
     return _checked(spec, preset, ref)
