@@ -28,6 +28,7 @@ from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.params import Preset
 from hdfrms_mj.references import kinematics
 from hdfrms_mj.references.piecewise import (
+    MAX_PIECES,
     PiecewiseReference,
     concatenate,
     hold_piece,
@@ -133,6 +134,9 @@ def tip_segment_joints(preset, path, duration_s, sample_s, branch, where):
     refined until forward kinematics is within :data:`TIP_TOLERANCE_M`."""
     pieces = max(2, math.ceil(duration_s / sample_s))
     for _ in range(MAX_REFINE + 1):
+        if pieces > MAX_PIECES:
+            raise HdfrmsError(f"{where}: a tip move of {duration_s:g} s needs more than "
+                              f"{MAX_PIECES} pieces (a longer sample_s, or shorter moves)")
         knots = np.linspace(0.0, duration_s, pieces + 1)
         theta = kinematics.inverse_kinematics(preset, path(_profile(knots / duration_s)),
                                               branch, where)

@@ -72,15 +72,17 @@ class PiecewiseReference:
         b, c = self.breaks, self.coeffs
         k = np.clip(np.searchsorted(b, t, side="right") - 1, 0, len(b) - 2)
         x = np.clip(t, b[0], b[-1]) - b[k]
-        coef = np.moveaxis(c[:, k, :], 0, -2)  # (..., 3, 6)
+        resting = (t < b[0]) | (t > b[-1])
         out = []
         for n in range(order + 1):
-            value = np.zeros(coef.shape[:-1])
-            for i in range(DEGREE, n - 1, -1):
-                value = value * x[..., None] + coef[..., i] * (math.factorial(i)
-                                                               / math.factorial(i - n))
+            value = np.zeros(t.shape + (3,))
+            for j in range(3):  # Horner per joint on gathered (...) arrays: O(len(t)) memory
+                v = np.zeros(t.shape)
+                for i in range(DEGREE, n - 1, -1):
+                    v = v * x + c[j, k, i] * (math.factorial(i) / math.factorial(i - n))
+                value[..., j] = v
             if n > 0:  # at rest outside [t_0, t_m]
-                value = np.where(((t < b[0]) | (t > b[-1]))[..., None], 0.0, value)
+                value[resting] = 0.0
             out.append(value)
         return out
 
