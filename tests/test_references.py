@@ -262,8 +262,9 @@ def test_hostile_csv_files_are_one_line(tmp_path, case):
     path = _scenario(tmp_path, '[reference]\nkind = "csv"\nfile = "samples.csv"\n')
     with pytest.raises(HdfrmsError) as info:
         run_config(load_scenario(str(path)))
-    assert "\n" not in str(info.value) and "samples.csv" in str(info.value) \
-        or "outside its range" in str(info.value)
+    line = str(info.value)
+    assert "\n" not in line
+    assert "samples.csv" in line or "outside its range" in line, line
 
 
 def test_a_csv_of_ten_million_rows_is_refused_before_reading(tmp_path):

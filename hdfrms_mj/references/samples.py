@@ -51,7 +51,7 @@ def read_samples(path, what: str = "reference CSV") -> tuple[np.ndarray, np.ndar
     """(times (n,) s, angles (n, 3) rad) of the CSV file ``path`` (see the module
     docstring); n >= 2."""
     text = inputs.read_text(path, what, MAX_CSV_BYTES)
-    shown = f"{what} {inputs.printable(str(path))}"
+    shown = f"{what} {inputs.printable(str(path), 300)}"
     lines = text.splitlines()
     rows, first = [], True
     for n, line in enumerate(lines, 1):
