@@ -38,7 +38,7 @@ from hdfrms_mj.runs.results import (
     switching_comparison,
     table4_runs,
 )
-from hdfrms_mj.runs.scenarios import Scenario, load_scenario, shipped_scenarios
+from hdfrms_mj.runs.scenarios import Scenario, load_scenario, scenario_text, shipped_scenarios
 
 # the other commands (hdfrms_mj/api_tools.py, api_studies.py), kept in two short lines each
 # isort: off
@@ -49,8 +49,8 @@ from hdfrms_mj.api_tools import (Bench, ModelSummary, RigResult, Validation, ben
 # isort: on
 
 __all__ = ["Comparison", "RunResult", "Table4", "compare_amm", "compare_controllers",
-           "compare_switching", "configure", "load_log", "render", "run", "scenarios", "study",
-           "table4",
+           "compare_switching", "configure", "load_log", "render", "run", "scenario_file",
+           "scenarios", "study", "table4",
            # api_tools, api_studies
            "Baselines", "Bench", "LearningStarts", "ModelSummary", "RigResult", "SweepResult",
            "Validation", "baselines", "bench", "demo", "feasibility", "learning_starts",
@@ -71,6 +71,11 @@ def scenarios() -> dict[str, Scenario]:
         Each scenario as loaded from its TOML file; ``.description`` says what it is.
     """
     return {name: load_scenario(name) for name in shipped_scenarios()}
+
+
+def scenario_file(name: str) -> str:
+    """A shipped scenario's TOML text (``hdfrms scenarios --show``; docs/scenarios.md)."""
+    return scenario_text(name)
 
 
 def configure(spec: str | os.PathLike | Scenario, *, controller: str | None = None,

@@ -51,10 +51,6 @@ def _print_run(result) -> None:
     s, m = result.scenario, result.metrics
     print(f"{s.name}: controller {m['controller']}, {s.preset} preset, {s.fidelity} fidelity")
     print(metrics_text(m, s.fidelity))
-    if "reference_moves" in m:  # a reference of moves (hdfrms_mj.references.metrics)
-        from hdfrms_mj.references.metrics import moves_text
-
-        print(moves_text(m["reference_moves"]))
     print("wrote " + ", ".join(str(p) for p in result.files))
 
 
@@ -65,9 +61,7 @@ def cmd_scenarios(args) -> int:
     from hdfrms_mj import api
 
     if args.show is not None:
-        from hdfrms_mj.runs.scenarios import scenario_text
-
-        print(scenario_text(args.show), end="")
+        print(api.scenario_file(args.show), end="")
         return 0
     for name, s in api.scenarios().items():
         print(f"{name:<18} {s.description}")
