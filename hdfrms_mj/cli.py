@@ -58,10 +58,12 @@ def _print_run(result) -> None:
 # -- commands --------------------------------------------------------------------------------
 
 def cmd_scenarios(args) -> int:
-    """List the shipped scenarios."""
+    """List the shipped scenarios, or print one's file (``--show NAME``)."""
     from hdfrms_mj import api
 
-    del args
+    if args.show is not None:
+        print(api.scenario_file(args.show), end="")
+        return 0
     for name, s in api.scenarios().items():
         print(f"{name:<18} {s.description}")
     print("(a path to your own scenario TOML works wherever a name does)")
@@ -253,6 +255,8 @@ def _feasibility_parser(sub) -> None:
 
 def _scenarios_parser(sub) -> None:
     p = sub.add_parser("scenarios", help="list the named scenarios")
+    p.add_argument("--show", metavar="NAME",
+                   help="print a shipped scenario's TOML file (a start for your own)")
     p.set_defaults(func=cmd_scenarios)
 
 

@@ -63,9 +63,9 @@ def _in(package: str, name: str) -> bool:
 
 
 # The layers, bottom up: the base modules (errors, inputs, params, trajectory), plant < design
-# < controllers < runs < sweep < api < cli; beside them the outputs and the viewer (which read
-# logs through the run-log schema and write files), the dm_control suite (beside runs, on the
-# controllers and the plant) and the tools (on runs and the suite).
+# < controllers < references < runs < sweep < api < cli; beside them the outputs and the
+# viewer (which read logs through the run-log schema and write files), the dm_control suite
+# (beside runs, on the controllers and the plant) and the tools (on runs and the suite).
 _CLI = ("hdfrms_mj.cli", "hdfrms_mj.arguments", "hdfrms_mj.baselines_cli",
         "hdfrms_mj.learning_cli", "hdfrms_mj.sweep_cli")
 _SWEEP, _TOOLS, _VIEWER, _SUITE, _OUTPUTS = (
@@ -73,7 +73,9 @@ _SWEEP, _TOOLS, _VIEWER, _SUITE, _OUTPUTS = (
     "hdfrms_mj.outputs")
 _API = ("hdfrms_mj.api", "hdfrms_mj.api_tools", "hdfrms_mj.api_studies")
 _ABOVE_RUNS = (_SWEEP, *_API, *_CLI, _TOOLS, _VIEWER, _SUITE)
-_SIMULATION = ("controllers", "hdfrms_mj.design", "hdfrms_mj.plant", "hdfrms_mj.runs")
+_REFERENCES = "hdfrms_mj.references"
+_SIMULATION = ("controllers", "hdfrms_mj.design", "hdfrms_mj.plant", _REFERENCES,
+               "hdfrms_mj.runs")
 _BASE = ("hdfrms_mj.inputs", "hdfrms_mj.params", "hdfrms_mj.trajectory",
          "hdfrms_mj.mujoco_warnings")
 _ALL = (*_SIMULATION, *_ABOVE_RUNS, _OUTPUTS)
@@ -84,12 +86,14 @@ FORBIDDEN = {
     "hdfrms_mj.params": _ALL,
     "hdfrms_mj.trajectory": _ALL,
     "hdfrms_mj.mujoco_warnings": _ALL,
-    "hdfrms_mj.plant": ("controllers", "hdfrms_mj.design", "hdfrms_mj.runs", _OUTPUTS,
-                        *_ABOVE_RUNS),
-    "hdfrms_mj.design": ("mujoco", "dm_control", _OUTPUTS, "hdfrms_mj.runs", "controllers",
-                         *_ABOVE_RUNS),
-    "controllers": ("mujoco", "dm_control", "hdfrms_mj.runs", "hdfrms_mj.plant.plant",
-                    "hdfrms_mj.plant.plugin", _OUTPUTS, *_ABOVE_RUNS),
+    "hdfrms_mj.plant": ("controllers", "hdfrms_mj.design", _REFERENCES, "hdfrms_mj.runs",
+                        _OUTPUTS, *_ABOVE_RUNS),
+    "hdfrms_mj.design": ("mujoco", "dm_control", _OUTPUTS, _REFERENCES, "hdfrms_mj.runs",
+                         "controllers", *_ABOVE_RUNS),
+    "controllers": ("mujoco", "dm_control", _REFERENCES, "hdfrms_mj.runs",
+                    "hdfrms_mj.plant.plant", "hdfrms_mj.plant.plugin", _OUTPUTS, *_ABOVE_RUNS),
+    # the reference trajectories: on the controllers' reference record, under the runs
+    _REFERENCES: ("mujoco", "dm_control", "hdfrms_mj.runs", _OUTPUTS, *_ABOVE_RUNS),
     "hdfrms_mj.runs": _ABOVE_RUNS,  # runs imports neither the sweep nor the API
     "hdfrms_mj.suite": ("hdfrms_mj.runs", _SWEEP, *_API, *_CLI, _TOOLS, _VIEWER),
     "hdfrms_mj.tools": (_SWEEP, *_API, *_CLI, _VIEWER),
@@ -104,7 +108,8 @@ FORBIDDEN = {
 }
 # what an importer may import although a row that applies to it bans the package
 ALLOWED = {
-    "hdfrms_mj.outputs": ("hdfrms_mj.runs.run_log_schema",),
+    # (the run-log schema; the reference moves' metrics, which a report prints)
+    "hdfrms_mj.outputs": ("hdfrms_mj.runs.run_log_schema", "hdfrms_mj.references.metrics"),
     "hdfrms_mj.viewer": ("hdfrms_mj.runs.run_log_schema",),
 }
 DATA_PACKAGES = ("hdfrms_mj.presets", "hdfrms_mj.scenarios", "hdfrms_mj.sweeps")

@@ -161,8 +161,9 @@ def configure(spec: str | os.PathLike | Scenario, *, controller: str | None = No
               payload_kg: float | None = None, segments: int | None = None,
               duration_s: float | None = None, seed: int | None = None) -> Scenario:
     """A scenario (a shipped name, a scenario TOML path or a Scenario) with overrides (None
-    keeps the scenario's value), checked before anything runs: its preset loads, and pid
-    runs only on a preset it is tuned for (:func:`hdfrms_mj.api.configure`)."""
+    keeps the scenario's value), checked before anything runs: its preset loads, its
+    reference is one the arm can follow, and pid runs only on a preset it is tuned for
+    (:func:`hdfrms_mj.api.configure`)."""
     from hdfrms_mj.params import load_preset
 
     base = spec if isinstance(spec, Scenario) else load_scenario(os.fspath(spec))
@@ -170,6 +171,7 @@ def configure(spec: str | os.PathLike | Scenario, *, controller: str | None = No
                               payload_kg=payload_kg, segments=segments,
                               duration_s=duration_s, seed=seed)
     loaded = load_preset(out.preset)  # an unknown or invalid preset fails here, before any work
+    out.reference.build(loaded, out.theta0_rad)  # a reference this arm cannot follow, too
     if out.controller == "pid" and loaded.name == "paper":
         raise HdfrmsError("the pid baseline diverges on the paper preset: run it with "
                           "--preset feasible --fidelity physical (the actuators it is tuned "

@@ -67,10 +67,14 @@ def run_cases(names, *, workers: int | None = None, address: str | None = None,
 
 
 def table4_on_workers(*, workers: int | None = None, address: str | None = None,
-                      progress: bool = True, fidelity: str | None = None,
+                      progress: bool = True, fused: bool = True, fidelity: str | None = None,
                       preset: str | None = None, duration_s: float | None = None) -> Table4:
     """The Table 4 cases (checked as :func:`~hdfrms_mj.runs.results.table4_cases` checks
-    them), each one Ray task: ``workers`` local workers or the cluster at ``address``."""
+    them), each one Ray task: ``workers`` local workers or the cluster at ``address`` (the
+    fused loop only: ``fused=False`` runs in this process)."""
+    if not fused:
+        raise HdfrmsError("table4 runs the general loop (fused=False) in this process only: "
+                          "drop workers and address")
     table4_cases(fidelity, preset, duration_s)  # every check before Ray starts
     metrics = run_cases(TABLE4_CASES, workers=workers, address=address, progress=progress,
                         fidelity=fidelity, preset=preset, duration_s=duration_s)
