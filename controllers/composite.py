@@ -12,8 +12,9 @@ three subsystem laws are evaluated and added up:
 3. First fast subsystem, I_f1: the ASMC servo (:mod:`controllers.servo`, eqs. 81-83) that
    holds the actuator force on F_s = F_d + A_p K_q K_i I_f2 / (K_c + C_tm) (N), the slow
    manifold's force of I_s2 + I_f2. In physical fidelity (``servo="physical"``, the default
-   there: :data:`PHYSICAL_DEFAULTS`) the servo of :mod:`controllers.servo_physical` instead,
-   which inverts the square-root valve at the measured chamber pressures.
+   there: :data:`controllers.composite_config.FIDELITY_DEFAULTS`) the servo of
+   :mod:`controllers.servo_physical` instead, which inverts the square-root valve at the
+   measured chamber pressures.
 
 The step's own equations: the tracking error e = [theta - theta_r; theta_dot - theta_r_dot]
 (rad, rad/s) against the blended reference (:mod:`controllers.measurement`), and the joint
@@ -28,32 +29,23 @@ between chunks of compiled steps it calls :meth:`~CompositeController.schedule` 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 
 from controllers.adp import adp_state, adp_step, design_critic
-from controllers.asmc import ASMC_EPS, ASMC_LAMBDA, ASMC_UPSILON, asmc_state, asmc_step, design_asmc
+from controllers.asmc import asmc_state, asmc_step, design_asmc
 from controllers.compiled import CompiledStep, compiled_step
+from controllers.composite_config import FIDELITY_DEFAULTS, CompositeConfig  # noqa: F401 (re-exported)
 from controllers.critic_learning import learning_logs, learning_outputs, learning_step
 from controllers.critic_start import learning_active, learning_setup
 from controllers.measurement import Measurement, SinusoidReference, reference_state, reference_step
 from controllers.records import Record, RecordType, define_record
-from controllers.servo import (
-    PAPER_LAMBDA,
-    PAPER_PHI,
-    PAPER_XI,
-    design_servo,
-    servo_state,
-    servo_step,
-)
-from controllers.servo_physical import PHYSICAL_XI, physical_servo_step
+from controllers.servo import design_servo, servo_state, servo_step
+from controllers.servo_physical import physical_servo_step
 from controllers.slow_manifold import slow_manifold, slow_step, velocity_source_joints
 from controllers.vibration import (
     NOMINAL_POSE,
-    PAPER_Q_SFS,
-    PAPER_R_SFS,
     FailedDesign,
     VibrationDesign,
     design_vibration,
@@ -71,50 +63,6 @@ from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.params import Preset
 
 SLOW_ADP, SLOW_ASMC = 0, 1
-# the design in physical fidelity (docs/controller.md): the load-pressure-compensated servo,
-# its smaller xi, and the slow law's bandwidth 30 rad/s (20 leaves 7.8e-3 rad after a 600 kg
-# payload drop, where the designer model keeps the old mass)
-PHYSICAL_DEFAULTS = {"servo": "physical", "xi": PHYSICAL_XI, "omega": (30.0, 30.0, 30.0)}
-
-
-@dataclass
-class CompositeConfig:
-    """Design choices of the composite controller; defaults are the documented ones."""
-
-    slow_law: str = "adp"  # "adp" or "asmc" (paper eq. 86 comparator)
-    omega: tuple = (20.0, 20.0, 20.0)  # ADP closed-loop bandwidth per joint (rad/s)
-    learn: bool = True
-    alpha: float = 0.02
-    w0: tuple = (1.4, 1.7, 0.6, 1.3, 0.4, 1.9, 0.8, 0.9)  # the paper's (see controllers.adp)
-    delta_m: float = 0.005  # damped pseudo-inverse of J (H3)
-    xi: tuple = PAPER_XI
-    lam: tuple = PAPER_LAMBDA
-    phi: float = PAPER_PHI
-    switching: str = "sat"  # "sat" or "sgn" (paper Figure 11)
-    time_units: str = "real"  # "real" or "paper" (H14)
-    vibration: bool = True
-    q_sfs: tuple = PAPER_Q_SFS
-    r_sfs: tuple = PAPER_R_SFS
-    basis: str = "clamped_loaded"  # designer's AMM basis for the SFS and the estimator
-    schedule_every: int = 500  # steps between LQR gain updates (50 ms)
-    accel_filter_s: float = 0.002
-    asmc_eps: tuple = ASMC_EPS
-    asmc_lambda: tuple = ASMC_LAMBDA
-    asmc_upsilon: tuple = ASMC_UPSILON
-    decouple: bool = True  # feedback through the diagonal of M1 only (collocated)
-    pinv_feedforward: float = 1.0  # feed the rate of J / (J^2 + delta^2) forward (H3)
-    start_blend_s: float = 0.3  # reference blend from the initial state (0 = off)
-    rate_feedforward: float = 0.0  # feed the slow manifold's rate forward (0 = off)
-    force_scale: float = 300.0  # F_ref = force_scale max(A1, A2) P_s (H14 normalisation)
-    # the critic's learning (controllers/critic_learning.py); the defaults: today's law
-    critic_init: str = "paper"  # optimal, paper, zero, scaled:K, random:SEED
-    critic_law: str = "gradient"  # or "ls"
-    learning_rate: float | None = None  # None: alpha (gradient) or 2 1/s (ls); 0 freezes
-    probe_amplitude: float = 0.0  # rad/s^2
-    probe_end_s: float = 0.0
-    probe_seed: int = 0
-    servo: str = "paper"  # "paper" (eqs. 81-83) or "physical" (controllers.servo_physical)
-    extra: dict = field(default_factory=dict)
 
 
 class CompositeStateType(RecordType):
@@ -257,9 +205,9 @@ class CompositeController:
         self.i_vib = vibration_current_scale(nominal.B_k, self.omega_ref)
         # joints whose leakage-damping pole (A~^-1 B~ / M_jj) is beyond the control rate are
         # run as velocity sources (H12c: 2.4e9 1/s for the motor, 1e3 1/s for the cylinders)
-        mode = cfg.extra.get("velocity_source", "auto")
-        # (the physical servo: only the motor, whose oil column outruns a 10 kHz force loop)
-        if mode == "auto" and cfg.servo == "physical":
+        # ("actuators": only the motor, whose oil column outruns a 10 kHz force loop)
+        mode = cfg.velocity_source
+        if mode == "actuators":
             mode = self.actuators.direct_drive.tolist()
         self.velocity_source = (velocity_source_joints(preset, self.rigid, dt)
                                 if isinstance(mode, str) else np.array(mode, bool))

@@ -1,6 +1,6 @@
 """The critic's start and the learning's setup from a controller configuration.
 
-``critic_init`` (``hdfrms run --critic-init``, a scenario's [critic] table): optimal (w*,
+``critic_start`` (``hdfrms run --critic-start``, a scenario's [controller] table): optimal (w*,
 :func:`controllers.adp.optimal_weights`), paper (the paper's w0 as paired today), zero,
 scaled:K (K w*) or random:SEED. Any learning option off its default selects the learning
 path (:mod:`controllers.critic_learning`) and the critic's learning design (``cross_units``);
@@ -47,12 +47,16 @@ def critic_start(spec: str, optimum) -> np.ndarray:
             return w_opt * (1.0 + u)
     except ValueError:
         pass
-    raise HdfrmsError(f"critic_init '{spec}' must be optimal, paper, zero, scaled:K (K a "
+    raise HdfrmsError(f"critic_start '{spec}' must be optimal, paper, zero, scaled:K (K a "
                       "number) or random:SEED (SEED a non-negative integer)")
 
 
-LEARNING_OPTIONS = ("critic_init", "critic_law", "learning_rate", "probe_amplitude",
+LEARNING_OPTIONS = ("critic_start", "critic_law", "learning_rate", "probe_amplitude",
                     "probe_end_s", "probe_seed")
+# the learning design's constants a configuration carries (learning_design's keywords)
+DESIGN_OPTIONS = ("window_s", "pause_arm_m", "learn_from_s", "edot", "command_limit",
+                  "quadratic_range", "learn_coupling", "gain_step", "normalise",
+                  "crossing_gain")
 
 
 def learning_design(directions, optimum, velocity_source, law="ls", rate=None,
@@ -120,7 +124,7 @@ def policy_gain_map(critic, optimum) -> np.ndarray:
 
 def learning_active(cfg) -> bool:
     """Whether a CompositeConfig asks for the learning (an option off its default)."""
-    return (cfg.critic_init != "paper" or cfg.critic_law != "gradient"
+    return (cfg.critic_start != "paper" or cfg.critic_law != "gradient"
             or cfg.learning_rate is not None or cfg.probe_amplitude != 0.0)
 
 
@@ -129,9 +133,10 @@ def learning_setup(cfg, critic, velocity_source):
     paper's w0 and today's law) unless a learning option differs from its default."""
     active = learning_active(cfg)
     optimum = optimal_weights(critic)
-    weights = critic_start(cfg.critic_init, optimum) if active else np.array(critic.w0, float)
+    weights = critic_start(cfg.critic_start, optimum) if active else np.array(critic.w0, float)
     design = learning_design(critic.directions, optimum, velocity_source, cfg.critic_law,
                              cfg.learning_rate, cfg.probe_amplitude, cfg.probe_end_s,
                              cfg.probe_seed, active=active,
-                             gain_map=policy_gain_map(critic, optimum))
+                             gain_map=policy_gain_map(critic, optimum),
+                             **{key: getattr(cfg, key) for key in DESIGN_OPTIONS})
     return weights, critic_learning(design)

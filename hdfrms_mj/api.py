@@ -46,8 +46,7 @@ __all__ = ["Comparison", "RunResult", "Table4", "compare_amm", "compare_controll
 
 Progress = Callable[[str, float, float], None]
 PLANTS = ("mujoco", "amm")
-_OVERRIDES = ("controller", "fidelity", "preset", "payload_kg", "segments", "duration_s",
-              "seed")
+_HOW = ("plant", "fused")  # run()'s arguments that are not options of the specification
 
 
 def scenarios() -> dict[str, Scenario]:
@@ -61,46 +60,42 @@ def scenarios() -> dict[str, Scenario]:
     return {name: load_scenario(name) for name in shipped_scenarios()}
 
 
-def configure(spec: str | os.PathLike | Scenario, *, controller: str | None = None,
-             fidelity: str | None = None, preset: str | None = None,
-             payload_kg: float | None = None, segments: int | None = None,
-             duration_s: float | None = None, seed: int | None = None) -> Scenario:
-    """A scenario with overrides, checked (what ``hdfrms run``'s options make of it).
+def configure(spec: str | os.PathLike | Scenario, **options) -> Scenario:
+    """A scenario with options, checked: the run specification a run takes (what
+    ``hdfrms run``'s options make of it).
 
     Parameters
     ----------
     spec : str, path or Scenario
         A shipped name (:func:`scenarios`), the path of a scenario TOML file, or a Scenario.
-    controller : {"composite", "asmc", "pid"}, optional
-    fidelity : {"paper", "physical"}, optional
-    preset : str, optional
-        A shipped preset name or the path of a preset TOML file.
-    payload_kg : float, optional
-        A constant payload (kg) in place of the scenario's schedule.
-    segments : int, optional
-        Hinges N of link 3 (N >= 1).
-    duration_s : float, optional
-        Simulated time (s), positive.
-    seed : int, optional
-        Seed of the uncertainty's random draws.
+    **options
+        Options of the run specification by their flat names
+        (:func:`hdfrms_mj.runs.spec.option_names`; units and ranges in the README's "Run
+        options"): the scenario's (``controller``, ``fidelity``, ``preset``, ``payload_kg``
+        (a constant payload), ``segments``, ``duration_s``, ``seed``, ``uncertainty``,
+        ``uncertainty_scale``, ...), the controller's (``switching``, ``accel_filter_s``,
+        ``critic_start``, ...), the learning's (``window_s``, ``crossing_gain``, ...), the
+        probe's (``probe_amplitude``, ...), the designer's (``designer_preset``,
+        ``designer_payload_kg``: a mass or ``"estimate"``) and the plant errors
+        (``plant_errors={"cylinder2.discharge_coefficient": 0.85}``). None keeps the
+        scenario's value.
 
     Returns
     -------
     Scenario
-        Overrides left None keep the scenario's values.
+        The scenario with the options applied.
 
     Raises
     ------
     HdfrmsError
-        An unknown scenario, preset or controller, or an invalid value.
+        An unknown scenario, preset, controller or option, or an invalid value (one line).
     """
-    from hdfrms_mj.params import load_preset
+    from hdfrms_mj.runs.execute import designer_preset, plant_preset
 
     base = spec if isinstance(spec, Scenario) else load_scenario(os.fspath(spec))
-    out = base.with_overrides(controller=controller, fidelity=fidelity, preset=preset,
-                              payload_kg=payload_kg, segments=segments,
-                              duration_s=duration_s, seed=seed)
-    loaded = load_preset(out.preset)  # an unknown or invalid preset fails here, before any work
+    out = base.with_overrides(**options)
+    loaded = plant_preset(out)  # an unknown or invalid preset or plant error fails here
+    designer_preset(out, loaded)
     if out.controller == "pid" and loaded.name == "paper":
         raise HdfrmsError("the pid baseline diverges on the paper preset: run it with "
                           "--preset feasible --fidelity physical (the actuators it is tuned "
@@ -117,19 +112,15 @@ def _check_plant(s: Scenario, plant: str, compare_amm: bool = False) -> None:
         raise HdfrmsError("--compare-amm compares the MuJoCo plant with the AMM: drop --plant amm")
 
 
-def run(scenario: str | os.PathLike | Scenario, *, controller: str | None = None,
-        fidelity: str | None = None, preset: str | None = None,
-        payload_kg: float | None = None, segments: int | None = None,
-        duration_s: float | None = None, seed: int | None = None, plant: str = "mujoco",
-        fused: bool = True, progress: Progress | None = None,
-        **controller_options) -> RunResult:
+def run(scenario: str | os.PathLike | Scenario, *, plant: str = "mujoco",
+        fused: bool = True, progress: Progress | None = None, **options) -> RunResult:
     """Run one scenario in the closed loop (``hdfrms run`` without its comparisons).
 
     Parameters
     ----------
     scenario : str, path or Scenario
-        A shipped name, a scenario TOML path or a Scenario; the overrides (``controller`` to
-        ``seed``) are those of :func:`configure`.
+        A shipped name, a scenario TOML path or a Scenario; ``options`` are the run
+        specification's, as for :func:`configure` (an unknown one is refused).
     plant : {"mujoco", "amm"}
         The MuJoCo arm, or the assumed-mode model in the same loop (paper fidelity only).
     fused : bool
@@ -137,14 +128,13 @@ def run(scenario: str | os.PathLike | Scenario, *, controller: str | None = None
         comparator on the MuJoCo plant, either fidelity); False forces the general path.
     progress : callable, optional
         ``progress(label, t_s, total_s)``, see the module's docstring.
-    **controller_options
-        Fields of the controller's configuration, e.g. ``switching="sgn"``.
 
     Returns
     -------
     RunResult
         ``.log`` (the schema's arrays plus ``steps``, ``wall_time_s``, ``model_xml``),
-        ``.metrics`` (the keys of ``metrics.json``), ``.save(out_dir)``.
+        ``.metrics`` (the keys of ``metrics.json``, ``spec`` among them: the resolved
+        options, the designer's and the plant's side), ``.save(out_dir)``.
 
     Raises
     ------
@@ -152,11 +142,9 @@ def run(scenario: str | os.PathLike | Scenario, *, controller: str | None = None
         Bad input (before the run) or a run that diverges (:class:`DivergenceError`, whose
         ``.log`` holds the rows that ran).
     """
-    s = configure(scenario, controller=controller, fidelity=fidelity, preset=preset,
-                  payload_kg=payload_kg, segments=segments, duration_s=duration_s, seed=seed)
+    s = configure(scenario, **options)
     _check_plant(s, plant)
-    return run_once(s, plant=plant, fused=fused, progress=progress,
-                    controller_options=controller_options)
+    return run_once(s, plant=plant, fused=fused, progress=progress)
 
 
 def _base(base, progress, run_kwargs, compare_amm=False) -> RunResult:
@@ -166,10 +154,10 @@ def _base(base, progress, run_kwargs, compare_amm=False) -> RunResult:
             raise HdfrmsError(f"options {sorted(run_kwargs)} apply to a new run, not to a "
                               "RunResult")
         return base
-    overrides = {k: run_kwargs.pop(k) for k in _OVERRIDES if k in run_kwargs}
-    s = configure(base, **overrides)
-    _check_plant(s, run_kwargs.get("plant", "mujoco"), compare_amm)
-    return run(s, progress=progress, **run_kwargs)
+    how = {k: run_kwargs.pop(k) for k in _HOW if k in run_kwargs}
+    s = configure(base, **run_kwargs)
+    _check_plant(s, how.get("plant", "mujoco"), compare_amm)
+    return run(s, progress=progress, **how)
 
 
 def compare_amm(base: RunResult | str | os.PathLike | Scenario, *,
@@ -277,13 +265,13 @@ def study(scenario: str | os.PathLike | Scenario, *, compare_amm: bool = False,
     """
     from hdfrms_mj.outputs.files import check_output_dir
 
-    overrides = {k: run_kwargs.pop(k) for k in _OVERRIDES if k in run_kwargs}
-    s = configure(scenario, **overrides)
-    _check_plant(s, run_kwargs.get("plant", "mujoco"), compare_amm)
+    how = {k: run_kwargs.pop(k) for k in _HOW if k in run_kwargs}
+    s = configure(scenario, **run_kwargs)
+    _check_plant(s, how.get("plant", "mujoco"), compare_amm)
     exaggeration = inputs.exaggeration(exaggeration)
     if out_dir is not None:  # every file it may write, checked before the run
         check_output_dir(out_dir, run_file_names(video, COMPARISON_FILES))
-    result = run(s, progress=progress, **run_kwargs)
+    result = run(s, progress=progress, **how)
     if compare_amm:
         result.comparisons.append(amm_comparison(result, progress))
     if s.comparator:

@@ -74,21 +74,14 @@ def _scenario(name, duration_s, **kw):
 
 
 def _run(scenario, general=False, controller=None, plant="mujoco", **options):
-    try:
-        from hdfrms_mj import api
-    except ImportError:  # before the Python API existed (how the hashes were first recorded)
-        from hdfrms_mj.runs.closed_loop import ClosedLoop
-        from hdfrms_mj.runs.execute import run_scenario
+    """The fingerprint of one run; ``general`` forces the general path (``fused=False``: the
+    switch the closed loop reads, so a general case runs the general loop)."""
+    from hdfrms_mj import api
 
-        ClosedLoop.fast_path = not general
-        try:
-            log, _ = run_scenario(scenario, controller, plant=plant, **options)
-        finally:
-            ClosedLoop.fast_path = True
-        return fingerprint(log)
-    log = api.run(scenario, controller=controller, plant=plant, fused=not general,
-                  **options).log
-    return fingerprint(log)
+    result = api.run(scenario, controller=controller, plant=plant, fused=not general,
+                     **options)
+    assert result.fused is not general
+    return fingerprint(result.log)
 
 
 def _payload_step(fidelity="paper", preset="paper"):

@@ -77,6 +77,7 @@ class RunConfig:
     segments: int = 10
     payload: PayloadSchedule = field(default_factory=lambda: PayloadSchedule.constant(0.0))
     designer_payload_kg: float | None = None  # what the controller assumes (default: initial)
+    designer: Preset | None = None  # the preset the controller is designed from (None: preset)
     duration_s: float = 10.0
     theta0: tuple = PAPER_INITIAL_THETA
     uncertainty: Uncertainty | None = None
@@ -89,24 +90,25 @@ class RunConfig:
     fused: bool = True
 
 
-def make_controller(name: str, cfg: RunConfig, **options):
-    """A controller by name: composite (ADP), asmc (the paper's SSS comparator), pid."""
-    from controllers.composite import PHYSICAL_DEFAULTS, CompositeConfig, CompositeController
+def make_controller(name: str, cfg: RunConfig, config=None):
+    """A controller by name: composite (ADP), asmc (the paper's SSS comparator), pid; built
+    from the designer's side only (``cfg.designer``, else ``cfg.preset``, and the designer's
+    payload). ``config``: the composite's CompositeConfig (default: the fidelity's design,
+    :data:`controllers.composite_config.FIDELITY_DEFAULTS`; its slow law is set by name)."""
+    from dataclasses import replace
+
+    from controllers.composite import CompositeConfig, CompositeController
     from controllers.pid import PIDController
 
     designer = cfg.payload.initial_kg if cfg.designer_payload_kg is None \
         else cfg.designer_payload_kg
-    if name in ("composite", "asmc") and cfg.fidelity == "physical":
-        for key, value in PHYSICAL_DEFAULTS.items():  # load-pressure compensation, ...
-            options.setdefault(key, value)
-    if name == "composite":
-        return CompositeController(cfg.preset, designer, cfg.segments,
-                                   CompositeConfig(**options), cfg.reference)
-    if name == "asmc":
-        return CompositeController(cfg.preset, designer, cfg.segments,
-                                   CompositeConfig(slow_law="asmc", **options), cfg.reference)
+    preset = cfg.preset if cfg.designer is None else cfg.designer
+    if name in ("composite", "asmc"):
+        config = config or CompositeConfig.for_fidelity(cfg.fidelity)
+        config = replace(config, slow_law="adp" if name == "composite" else "asmc")
+        return CompositeController(preset, designer, cfg.segments, config, cfg.reference)
     if name == "pid":
-        return PIDController(cfg.preset, cfg.reference, **options)
+        return PIDController(preset, cfg.reference)
     raise HdfrmsError(f"unknown controller '{name}' (known: composite, asmc, pid)")
 
 

@@ -4,35 +4,73 @@ from __future__ import annotations
 
 import numpy as np
 
-from hdfrms_mj.params import load_preset
+from hdfrms_mj.params import apply_errors, load_preset
+from hdfrms_mj.runs import spec
 from hdfrms_mj.runs.closed_loop import ClosedLoop, RunConfig, Uncertainty, make_controller
 from hdfrms_mj.runs.learning import learning_run_metrics
 from hdfrms_mj.runs.metrics import run_metrics
 from hdfrms_mj.runs.scenarios import Scenario
 
 
+def plant_preset(s: Scenario):
+    """The plant's preset: the scenario's with its plant errors (the same object without)."""
+    return apply_errors(load_preset(s.preset), s.plant_errors)
+
+
+def designer_preset(s: Scenario, plant=None):
+    """The designer's preset: its own, or the plant's preset without the plant errors."""
+    if s.designer.preset:
+        return load_preset(s.designer.preset)
+    if plant is not None and not s.plant_errors:
+        return plant  # the same preset: the designer knows the plant exactly
+    return load_preset(s.preset)
+
+
 def run_config(s: Scenario, plant: str = "mujoco", fused: bool = True) -> RunConfig:
-    """The closed loop's configuration of scenario ``s`` on ``plant`` (mujoco or amm)."""
+    """The closed loop's configuration of scenario ``s`` on ``plant`` (mujoco or amm): the
+    plant's preset (with its errors) and the designer's side apart."""
+    preset = plant_preset(s)
+    payload = s.designer.payload_kg
     return RunConfig(plant=plant, fused=fused,
-        preset=load_preset(s.preset), fidelity=s.fidelity, segments=s.segments,
+        preset=preset, fidelity=s.fidelity, segments=s.segments,
         payload=s.payload, duration_s=s.duration_s, theta0=s.theta0_rad,
         uncertainty=Uncertainty(scale=s.uncertainty_scale) if s.uncertainty else None,
-        seed=s.seed)
+        seed=s.seed, designer=designer_preset(s, preset),
+        designer_payload_kg=None if payload == "estimate" else payload)
+
+
+def _estimated(loop: ClosedLoop, cfg: RunConfig) -> RunConfig:
+    """``cfg`` with the designer's payload estimated from cylinder 2's force at rest at the
+    initial pose (the plant's measurement, the designer's model)."""
+    from dataclasses import replace
+
+    from hdfrms_mj.design.payload_estimate import estimate_payload
+
+    loop.plant.reset(cfg.theta0)
+    force = loop.plant.actuator_force()[0] if cfg.fidelity == "physical" \
+        else loop.plant.views(0).force[0]
+    kg = estimate_payload(cfg.designer or cfg.preset, cfg.theta0, float(force[1]))
+    return replace(cfg, designer_payload_kg=kg)
 
 
 def run_scenario(s: Scenario, controller: str | None = None, progress=None,
-                 plant: str = "mujoco", fused: bool = True, **options):
+                 plant: str = "mujoco", fused: bool = True):
     """(log, metrics) of one scenario with its controller (or ``controller``) on ``plant``
     (mujoco, or amm: the assumed-mode model); ``fused`` False forces the general path;
-    ``options`` go to the controller's configuration (e.g. switching="sgn"); ``progress(t)``
+    the controller's options are the scenario's (:mod:`hdfrms_mj.runs.spec`); ``progress(t)``
     is called every simulated second. The log's keys: :mod:`hdfrms_mj.runs.run_log_schema`."""
     cfg = run_config(s, plant, fused)
     name = controller or s.controller
-    options = {**dict(s.critic), **options} if name == "composite" else options
-    ctl = make_controller(name, cfg, **options)
-    loop = ClosedLoop(cfg, ctl)
+    config = spec.composite_config(s, "adp" if name == "composite" else "asmc") \
+        if name in ("composite", "asmc") else None
+    loop = ClosedLoop(cfg, None)
+    if s.designer.payload_kg == "estimate":
+        cfg = _estimated(loop, cfg)
+    ctl = make_controller(name, cfg, config)
+    loop.controller = ctl
     log = loop.run(progress=progress)
     log["model_xml"] = np.array(loop.plant.arm.xml)
+    designer_kg = getattr(ctl, "payload_kg", cfg.designer_payload_kg)
     metrics = {
         "scenario": s.name, "controller": name, "plant": plant, "fidelity": s.fidelity,
         "preset": s.preset,
@@ -46,6 +84,8 @@ def run_scenario(s: Scenario, controller: str | None = None, progress=None,
     learned = learning_run_metrics(ctl, log)
     if learned is not None:  # the critic learns online (controllers/critic_learning.py)
         metrics["critic_learning"] = learned
+    metrics["spec"] = spec.describe(s, designer_kg if designer_kg is not None
+                                    else s.payload.initial_kg)
     return log, metrics
 
 

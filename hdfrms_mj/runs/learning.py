@@ -1,12 +1,13 @@
 """The critic's learning study: one scenario from one start, learning against frozen and
 against the optimal start, and the paper's gradient law beside the chosen law.
 
-Runs (the fused loop, the scenario's [critic] options, see controllers/critic_learning.py):
-``learning`` (as the scenario says), ``frozen`` (the same start, learning_rate 0),
-``optimal`` (critic_init optimal, the same probe and law) and ``gradient`` (the same start
-and probe, the paper's normalised gradient law at its alpha = 0.02). The metrics over the
-units that learn (those of the joints not run as velocity sources: joints 2 and 3, units 3-8
-with their cross units 7 and 8 of the learning design):
+Runs (the fused loop, the scenario's [control], [learning] and [probe] options, see
+controllers/critic_learning.py): ``learning`` (as the scenario says), ``frozen`` (the same
+start, learning_rate 0), ``optimal`` (critic_start optimal, the same probe and law) and
+``gradient`` (the same start and probe, the paper's normalised gradient law at its
+alpha = 0.02). The metrics over the units that learn (those of the joints not run as
+velocity sources: joints 2 and 3, units 3-8 with their cross units 7 and 8 of the learning
+design):
 
 - the weight error ||w - w*|| / ||w*|| at the start and the end, and its drift over the last
   5 s (``converged``: below 0.1 at the end, drifting less than 0.01);
@@ -32,16 +33,11 @@ PAPER_FIGURE12_W = (0.994, 0.003, 1.001, 1.013, 0.499, 0.007, 0.002, 1.007)
 VARIANTS = ("learning", "frozen", "optimal", "gradient")
 
 
-def _options(scenario, variant: str) -> dict:
-    options = dict(scenario.critic)
-    if variant == "frozen":
-        options["learning_rate"] = 0.0
-    elif variant == "optimal":
-        options["critic_init"] = "optimal"
-    elif variant == "gradient":
-        options["critic_law"] = "gradient"
-        options["learning_rate"] = None
-    return options
+def _variant(scenario, variant: str):
+    """The scenario of one of the study's runs (its control options changed)."""
+    changes = {"frozen": {"learning_rate": 0.0}, "optimal": {"critic_start": "optimal"},
+               "gradient": {"critic_law": "gradient", "learning_rate": None}}.get(variant, {})
+    return replace(scenario, control=replace(scenario.control, **changes))
 
 
 def learning_units(directions, velocity_source) -> np.ndarray:
@@ -105,9 +101,8 @@ def learning_study(scenario="adp-learning", *, payload_kg=None, duration_s=None,
     optimum = optimal_weights(ctl.critic)
     metrics, logs = {}, {}
     for variant in variants:
-        plain = replace(s, critic=())
         try:
-            log = api.run(plain, progress=progress, **_options(s, variant)).log
+            log = api.run(_variant(s, variant), progress=progress).log
         except DivergenceError as exc:
             logs[variant] = exc.log
             metrics[variant] = {"diverged": str(exc)}
@@ -146,11 +141,10 @@ def start_sweep(scenario="adp-learning", starts=("random:0",), *, payload_kg=Non
     ctl = make_controller("composite", run_config(s))
     units = learning_units(ctl.critic.directions, ctl.velocity_source)
     optimum = optimal_weights(ctl.critic)
-    options = dict(s.critic)
     out = {}
     for start in starts:
         try:
-            log = api.run(replace(s, critic=()), **{**options, "critic_init": start}).log
+            log = api.run(s, critic_start=start).log
             out[start] = run_metrics(log, optimum, units)
         except DivergenceError as exc:
             out[start] = {"diverged": str(exc)}

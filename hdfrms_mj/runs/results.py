@@ -73,17 +73,16 @@ def run_file_names(video: bool = False, comparison_files=()) -> list[str]:
 
 @dataclass
 class RunResult:
-    """One run: ``scenario`` (with its overrides), ``log`` (schema key -> array, plus
-    ``steps``, ``wall_time_s``, ``model_xml``), ``metrics`` (the keys of ``metrics.json``),
-    how it ran (``plant``, ``fused``, ``controller_options``), the ``comparisons`` made beside
-    it and the ``files`` its last :meth:`save` wrote."""
+    """One run: ``scenario`` (the run specification, every option applied), ``log`` (schema
+    key -> array, plus ``steps``, ``wall_time_s``, ``model_xml``), ``metrics`` (the keys of
+    ``metrics.json``), how it ran (``plant``, ``fused``), the ``comparisons`` made beside it
+    and the ``files`` its last :meth:`save` wrote."""
 
     scenario: Scenario
     log: dict
     metrics: dict
     plant: str = "mujoco"
     fused: bool = True
-    controller_options: dict = field(default_factory=dict)
     comparisons: list[Comparison] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
 
@@ -166,19 +165,17 @@ def _callback(progress: Progress | None, label: str, total_s: float):
 
 def run_once(s: Scenario, controller: str | None = None, plant: str = "mujoco",
              fused: bool = True, progress: Progress | None = None,
-             controller_options: dict | None = None, label: str | None = None) -> RunResult:
+             label: str | None = None) -> RunResult:
     """Run ``s`` (with ``controller`` in place of its own, if given) into a RunResult."""
-    options = dict(controller_options or {})
     update = _callback(progress, label or s.name, s.duration_s)
-    log, metrics = run_scenario(s, controller, progress=update, plant=plant, fused=fused,
-                                **options)
-    return RunResult(s, log, metrics, plant, fused, options)
+    log, metrics = run_scenario(s, controller, progress=update, plant=plant, fused=fused)
+    return RunResult(s, log, metrics, plant, fused)
 
 
 def amm_comparison(base: RunResult, progress: Progress | None = None) -> Comparison:
-    """``base`` again on the AMM plant, with its controller options."""
+    """``base`` again on the AMM plant, with its options."""
     amm = run_once(base.scenario, plant="amm", fused=base.fused, progress=progress,
-                   controller_options=base.controller_options, label="AMM plant")
+                   label="AMM plant")
     log, amm_log = base.log, amm.log
     metrics = {
         **{k: amm.metrics[k] for k in AMM_KEYS},
@@ -208,8 +205,8 @@ def controller_comparison(base: RunResult, comparator: str,
 def switching_comparison(base: RunResult, progress: Progress | None = None) -> Comparison:
     """``base``'s scenario with the servo's sgn switching (on the MuJoCo plant); the measure
     of chattering of both (:func:`~hdfrms_mj.runs.execute.high_frequency_current`)."""
-    sgn = run_once(base.scenario, fused=base.fused, progress=progress,
-                   controller_options={"switching": "sgn"}, label="sgn")
+    sgn = run_once(base.scenario.with_overrides(switching="sgn"), fused=base.fused,
+                   progress=progress, label="sgn")
     metrics = {"sat": high_frequency_current(base.log),
                "sgn": high_frequency_current(sgn.log),
                "measure": "RMS of I minus its 20 ms mean"}

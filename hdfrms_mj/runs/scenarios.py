@@ -1,14 +1,19 @@
 """Scenarios as data: shipped TOML files (``hdfrms_mj/scenarios``) or a user's file.
 
-A scenario fixes the controller (and an optional comparator), preset, fidelity, duration,
-time step, seed, segments, initial state, reference, payload schedule and uncertainty.
-Unknown or missing keys, bad values and a schedule outside the run end with one line.
+A scenario is the run specification's root: it fixes the controller (and an optional
+comparator), preset, fidelity, duration, time step, seed, segments, initial state,
+reference, payload schedule and uncertainty, and carries the specification's groups
+(:mod:`hdfrms_mj.runs.spec`): ``control``, ``learning``, ``probe``, ``designer`` and the
+plant errors (optional tables ``[control]``, ``[learning]``, ``[probe]``, ``[designer]``,
+``[plant_errors]`` of the file). Unknown or missing keys, bad values and a schedule outside
+the run end with one line; :meth:`Scenario.with_overrides` takes every option by its flat
+name (:func:`hdfrms_mj.runs.spec.option_names`) and refuses any other.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
@@ -16,19 +21,19 @@ from hdfrms_mj import inputs
 from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.params import check_payload, check_segments
 from hdfrms_mj.plant.payload import KINDS, PayloadSchedule
+from hdfrms_mj.runs import spec
+from hdfrms_mj.runs.spec import Control, Designer, Learning, Probe
 
 _KEYS = {"name", "description", "controller", "comparator", "preset", "fidelity", "duration_s",
          "dt_s", "seed", "segments", "theta0_rad", "reference", "payload", "uncertainty",
-         "critic"}
-# [critic]: the critic's learning options (controllers/critic_learning.py), optional
-_CRITIC_KEYS = {"critic_init", "critic_law", "learning_rate", "probe_amplitude", "probe_end_s",
-                "probe_seed"}
+         *spec.GROUPS, spec.ERRORS}
+_OPTIONAL = {"comparator", "description", *spec.GROUPS, spec.ERRORS}
 _PAYLOAD_KEYS = {"kind", "initial_kg", "final_kg", "start_s", "end_s"}
 _UNC_KEYS = {"enabled", "scale"}
 CONTROLLERS = ("composite", "asmc", "pid")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Scenario:
     name: str
     description: str
@@ -45,13 +50,29 @@ class Scenario:
     payload: PayloadSchedule
     uncertainty: bool
     uncertainty_scale: float
-    critic: tuple = ()  # (key, value) pairs of the optional [critic] table
+    control: Control = field(default_factory=Control)
+    learning: Learning = field(default_factory=Learning)
+    probe: Probe = field(default_factory=Probe)
+    designer: Designer = field(default_factory=Designer)
+    plant_errors: tuple = ()  # ((preset path, factor), ...), sorted
 
-    def with_overrides(self, **kw) -> Scenario:
-        """A copy with overrides (None values are ignored), re-validated; ``payload_kg`` is a
-        constant payload (kg) in place of the schedule."""
-        kw = {k: v for k, v in kw.items() if v is not None}
+    def with_overrides(self, **options) -> Scenario:
+        """A copy with options by their flat names (None values are ignored), re-validated;
+        ``payload_kg`` is a constant payload (kg) in place of the schedule; ``plant_errors``
+        (or ``plant_errors.PATH``) are added to the scenario's."""
         where = f"scenario {self.name} with overrides"
+        try:
+            kw, groups, errors = spec.split_options(options)
+        except HdfrmsError as exc:
+            raise HdfrmsError(f"{where}: {exc}") from None
+        for group, values in groups.items():
+            kw[group] = replace(getattr(self, group), **values)
+        if errors:
+            kw["plant_errors"] = tuple(sorted({**dict(self.plant_errors), **errors}.items()))
+        if "uncertainty_scale" in kw:
+            kw["uncertainty_scale"] = _scale(kw["uncertainty_scale"], where)
+        if "theta0_rad" in kw:
+            kw["theta0_rad"] = _theta0(kw["theta0_rad"], where)
         if "payload_kg" in kw:
             mass = check_payload(kw.pop("payload_kg"), "payload_kg")
             kw["payload"] = PayloadSchedule.constant(mass)
@@ -61,7 +82,7 @@ class Scenario:
             kw["seed"] = inputs.seed(kw["seed"], f"{where}: seed")
         if "segments" in kw:
             kw["segments"] = inputs.segments(kw["segments"], f"{where}: segments")
-        for key in ("controller", "fidelity", "preset"):
+        for key in ("controller", "comparator", "fidelity", "preset"):
             if key in kw:
                 kw[key] = inputs.name(kw[key], f"{where}: {key}")
         out = replace(self, **kw)
@@ -77,6 +98,18 @@ def shipped_scenarios() -> list[str]:
 def _number(where, key, value, positive=False, integer=False):
     return inputs.number(value, f"{where} {key}", lo=0 if positive else None,
                          lo_open=positive, integer=integer)
+
+
+def _scale(value, where: str) -> float:
+    """The factor k on the section 5.2 terms psi and F (0: none), 0 <= k <= 1000."""
+    return inputs.number(value, f"{where}: uncertainty_scale", lo=0.0, hi=1000.0)
+
+
+def _theta0(value, where: str) -> tuple:
+    if not isinstance(value, list | tuple) or len(value) != 3:
+        raise HdfrmsError(f"{where}: theta0_rad must be a list of 3 angles")
+    return tuple(inputs.number(v, f"{where}: theta0_rad", lo=-10.0, hi=10.0, unit="rad")
+                 for v in value)
 
 
 def _validate(s: Scenario, where: str) -> None:
@@ -97,6 +130,10 @@ def _validate(s: Scenario, where: str) -> None:
     if s.reference != "paper":
         raise HdfrmsError(f"{where}: reference '{inputs.printable(s.reference)}' must be 'paper'")
     s.payload.check_within(s.duration_s)
+    _scale(s.uncertainty_scale, where)
+    spec.check_critic(s, where)
+    if not isinstance(s.uncertainty, bool):
+        raise HdfrmsError(f"{where}: uncertainty must be true or false")
 
 
 def load_scenario(name_or_path: str) -> Scenario:
@@ -114,10 +151,12 @@ def load_scenario(name_or_path: str) -> Scenario:
     for key in raw:
         if key not in _KEYS:
             raise HdfrmsError(f"{source}: unknown key '{inputs.printable(key)}'")
-    critic = raw.get("critic", {})
-    if not isinstance(critic, dict) or not set(critic) <= _CRITIC_KEYS:
-        raise HdfrmsError(f"{source}: [critic] takes only the keys {sorted(_CRITIC_KEYS)}")
-    for key in _KEYS - {"comparator", "description", "critic"}:
+    groups = {g: spec.from_table(g, raw.get(g, {}), source) for g in spec.GROUPS}
+    try:
+        errors = spec.check_errors(raw.get(spec.ERRORS, {}))
+    except HdfrmsError as exc:
+        raise HdfrmsError(f"{source}: {exc}") from None
+    for key in _KEYS - _OPTIONAL:
         if key not in raw:
             raise HdfrmsError(f"{source}: missing key '{key}'")
     pay = raw["payload"]
@@ -140,9 +179,6 @@ def load_scenario(name_or_path: str) -> Scenario:
         raise HdfrmsError(f"{source}: [uncertainty] needs exactly the keys enabled, scale")
     if not isinstance(unc["enabled"], bool):
         raise HdfrmsError(f"{source}: [uncertainty] enabled must be true or false")
-    theta0 = raw["theta0_rad"]
-    if not isinstance(theta0, list) or len(theta0) != 3:
-        raise HdfrmsError(f"{source}: theta0_rad must be a list of 3 angles")
     scenario = Scenario(
         name=str(raw["name"]), description=str(raw.get("description", "")),
         controller=str(raw["controller"]), comparator=str(raw.get("comparator", "")),
@@ -151,9 +187,9 @@ def load_scenario(name_or_path: str) -> Scenario:
         dt_s=_number(source, "dt_s", raw["dt_s"], positive=True),
         seed=_number(source, "seed", raw["seed"], integer=True),
         segments=_number(source, "segments", raw["segments"], integer=True),
-        theta0_rad=tuple(_number(source, "theta0_rad", v) for v in theta0),
+        theta0_rad=_theta0(raw["theta0_rad"], source),
         reference=str(raw["reference"]), payload=schedule, uncertainty=unc["enabled"],
-        uncertainty_scale=_number(source, "[uncertainty] scale", unc["scale"]),
-        critic=tuple(sorted(critic.items())))
+        uncertainty_scale=_scale(unc["scale"], source), **groups,
+        plant_errors=tuple(sorted(errors.items())))
     _validate(scenario, source)
     return scenario
