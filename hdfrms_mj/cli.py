@@ -19,7 +19,6 @@ from hdfrms_mj.arguments import (
     exaggeration,
     json_file,
     mp4_file,
-    nonnegative,
     output_dir,
     payload_kg,
     port,
@@ -69,10 +68,10 @@ def cmd_scenarios(args) -> int:
 def cmd_run(args) -> int:
     """One scenario with the comparisons asked for: :func:`hdfrms_mj.api.study`."""
     from hdfrms_mj import api
+    from hdfrms_mj.run_options import spec_options
 
     options = {"switching": "sgn"} if args.sgn else {}
-    options.update({k: getattr(args, k) for k in ("critic_init", "critic_law", "learning_rate")
-                    if getattr(args, k, None) is not None})
+    options.update(spec_options(args))
     with ProgressBars() as bars:
         result = api.study(
             args.scenario, controller=args.controller, fidelity=args.fidelity,
@@ -88,14 +87,17 @@ def cmd_run(args) -> int:
 def cmd_demo(args) -> int:
     """The headline run: uncertain-600kg, video, sat against sgn."""
     from hdfrms_mj import api
+    from hdfrms_mj.run_options import spec_options
 
+    options = spec_options(args)  # checked before the demo says what it runs
+    api.configure("uncertain-600kg", duration_s=args.duration, **options)
     print("demo: scenario uncertain-600kg (composite control, 600 kg, uncertainties), then "
           "the same run with sgn switching for currents_sat_vs_sgn.png, then video.mp4",
           flush=True)
     with ProgressBars() as bars:
         result = api.study("uncertain-600kg", compare_switching=True, out_dir=args.out,
                            video=True, exaggeration=args.exaggeration, progress=bars,
-                           duration_s=args.duration)
+                           duration_s=args.duration, **options)
     _print_run(result)
     return 0
 
@@ -318,13 +320,11 @@ def _run_options(p: argparse.ArgumentParser, with_scenario: bool = True) -> None
                        help="also run with sgn and plot the currents against sat")
         p.add_argument("--plant", choices=PLANTS, default="mujoco",
                        help="mujoco (default) or amm: the assumed-mode model in the same loop")
-        p.add_argument("--critic-init", help="critic start: optimal, paper, zero, scaled:K, "
-                       "random:SEED (controllers/critic_learning.py)")
-        p.add_argument("--critic-law", choices=("gradient", "ls"), help="critic learning law")
-        p.add_argument("--learning-rate", type=nonnegative,
-                       help="critic learning rate (0 freezes)")
         p.add_argument("--compare-amm", action="store_true",
                        help="also run on the AMM plant and plot the two (plants.png)")
+    from hdfrms_mj.run_options import add_spec_arguments
+
+    add_spec_arguments(p)
     p.add_argument("--exaggeration", type=exaggeration, default=1.0,
                    help="deflection factor in the video (0 < x <= 1000)")
 

@@ -20,14 +20,19 @@ def add_learning_parser(sub) -> None:
     p.add_argument("--starts", help="instead: these critic starts only, e.g. "
                    "random:0..9,zero,scaled:-1 (starts.json)")
     p.add_argument("--out", type=output_dir, required=True, help="output folder")
+    from hdfrms_mj.run_options import add_spec_arguments
+
+    add_spec_arguments(p)
     p.set_defaults(func=cmd_learning)
 
 
 def cmd_learning(args) -> int:
     """The critic's learning study (or, with --starts, the convergence of several starts)."""
     from hdfrms_mj import api
+    from hdfrms_mj.run_options import spec_options
 
-    scenario = api.configure(args.scenario, fidelity=args.fidelity, preset=args.preset)
+    scenario = api.configure(args.scenario, fidelity=args.fidelity, preset=args.preset,
+                             **spec_options(args))
     if args.starts:
         from hdfrms_mj.outputs.files import output_folder, write_json
         from hdfrms_mj.runs.learning import parse_starts, start_sweep

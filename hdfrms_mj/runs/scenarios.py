@@ -100,9 +100,13 @@ def _number(where, key, value, positive=False, integer=False):
                          lo_open=positive, integer=integer)
 
 
-def _scale(value, where: str) -> float:
+def check_uncertainty_scale(value, what: str = "uncertainty_scale") -> float:
     """The factor k on the section 5.2 terms psi and F (0: none), 0 <= k <= 1000."""
-    return inputs.number(value, f"{where}: uncertainty_scale", lo=0.0, hi=1000.0)
+    return inputs.number(value, what, lo=0.0, hi=1000.0)
+
+
+def _scale(value, where: str) -> float:
+    return check_uncertainty_scale(value, f"{where}: uncertainty_scale")
 
 
 def _theta0(value, where: str) -> tuple:

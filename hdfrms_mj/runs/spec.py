@@ -170,6 +170,12 @@ SCENARIO_OPTIONS = ("controller", "comparator", "preset", "fidelity", "payload_k
                     "theta0_rad")
 
 
+def flat_options() -> dict:
+    """{flat name: its dataclass field} of the control, learning, probe and designer
+    options."""
+    return {name: f for name, (_, f) in _FLAT.items()}
+
+
 def option_names() -> list[str]:
     """Every flat option name (keyword arguments, ``--set``, sweep axes)."""
     return [*SCENARIO_OPTIONS, *_FLAT, f"{ERRORS}.PATH"]

@@ -10,11 +10,14 @@ included). Every problem raises :class:`HdfrmsError` with one line naming the ax
 Named axes (units in the name): ``scenario``, ``payload_kg`` (a constant payload, kg),
 ``uncertainty_scale`` (the factor k on the paper's section 5.2 terms psi and F; 0 switches
 them off), ``seed``, ``controller``, ``fidelity``, ``preset``, ``segments`` (link-3 segments
-N), ``critic_start`` (the factor on the critic's initial weights w0, paper eq. 57's start),
-``critic_init`` (the learning critic's start, as ``hdfrms run --critic-init``: optimal,
-paper, zero, scaled:K or random:SEED; the scenario's [critic] table gives the rest).
-Any scalar preset parameter is an axis by its TOML path, ``table.key``
-(``fluid.bulk_modulus_pa``), checked by :mod:`hdfrms_mj.sweep.presets`.
+N). Every option of the run specification is an axis by its flat name
+(:mod:`hdfrms_mj.runs.spec`: ``switching``, ``accel_filter_s``, ``critic_start`` (optimal,
+paper, zero, scaled:K or random:SEED), ``window_s``, ``probe_amplitude``,
+``designer_payload_kg``, ...), checked by the specification itself, and a plant error by
+``plant_errors.PATH`` (a factor on the plant's parameter PATH only, ``*.KEY`` for every
+actuator). Any scalar preset parameter is an axis by its TOML path, ``table.key``
+(``fluid.bulk_modulus_pa``: plant and designer alike), checked by
+:mod:`hdfrms_mj.sweep.presets`.
 """
 
 from __future__ import annotations
@@ -25,7 +28,8 @@ import zlib
 import numpy as np
 
 from hdfrms_mj.errors import HdfrmsError
-from hdfrms_mj.runs.scenarios import CONTROLLERS
+from hdfrms_mj.runs import spec
+from hdfrms_mj.runs.scenarios import CONTROLLERS, check_uncertainty_scale
 
 AXIS_STREAM = 0x5EED  # first spawn-key word of an axis's draws (run seeds use (run_id,))
 DISTRIBUTIONS = {"uniform": ("low", "high"), "loguniform": ("low", "high"),
@@ -61,18 +65,6 @@ def _choice(known: tuple):
     return check
 
 
-def _critic_init(where: str, value) -> str:
-    from controllers.critic_start import critic_start
-
-    if not isinstance(value, str):
-        raise HdfrmsError(f"{where}: value {value!r} must be a critic start (a string)")
-    try:
-        critic_start(value, np.ones(8))
-    except HdfrmsError as exc:
-        raise HdfrmsError(f"{where}: {exc}") from None
-    return value
-
-
 def _text(where: str, value) -> str:
     if not isinstance(value, str) or not value:
         raise HdfrmsError(f"{where}: value {value!r} must be a name or a path (a string)")
@@ -84,15 +76,27 @@ def _text(where: str, value) -> str:
 NAMED_AXES = {
     "scenario": ("text", _text),
     "payload_kg": ("float", lambda w, v: _number(w, v, 0.0)),
-    "uncertainty_scale": ("float", lambda w, v: _number(w, v, 0.0)),
+    "uncertainty_scale": ("float", lambda _w, v: check_uncertainty_scale(v)),
     "seed": ("int", lambda w, v: _integer(w, v, 0)),
     "controller": ("text", _choice(CONTROLLERS)),
     "fidelity": ("text", _choice(FIDELITIES)),
     "preset": ("text", _text),
     "segments": ("int", lambda w, v: _integer(w, v, 1)),
-    "critic_start": ("float", lambda w, v: _number(w, v, 0.0, strict=True)),
-    "critic_init": ("text", _critic_init),
 }
+
+
+def spec_axis(name: str):
+    """(kind, check) of an axis that is an option of the run specification or a plant error
+    (``plant_errors.PATH``), or None; the checks are the specification's own."""
+    if name.startswith(spec.ERRORS + "."):
+        path = name[len(spec.ERRORS) + 1:]
+        return "float", lambda _w, v: spec.check_errors({path: v})[path]
+    flat = spec.flat_options()
+    if name not in flat:
+        return None
+    meta = flat[name].metadata
+    kind = meta["kind"] if meta["kind"] in ("int", "float") else "value"
+    return kind, lambda _w, v: spec.check(name, v, meta)
 
 
 def is_preset_path(name: str) -> bool:

@@ -23,12 +23,12 @@ _TIME = re.compile(r"\bt = ([-+0-9.eE]+) s")
 _WHERE = re.compile(r"actuator (\w+)|huge [\w ]+? at ([\w ]+?)(?: \(|$)")
 
 
-def execute(scenario, options: dict) -> dict:
+def execute(scenario) -> dict:
     """The metrics of one run through the project's Python API (``hdfrms_mj.api.run``): the
-    one adapter between the engine and the simulator."""
+    one adapter between the engine and the simulator (every option is in the scenario)."""
     from hdfrms_mj.api import run
 
-    return run(scenario, controller=scenario.controller, **options).metrics
+    return run(scenario).metrics
 
 
 def divergence_place(message: str) -> tuple[float | None, str]:
@@ -55,7 +55,7 @@ def run_one(spec: RunSpec) -> dict:
         if spec.preset_toml:
             scenario = dataclasses.replace(scenario,
                                            preset=presets.write_variant(spec.preset_toml))
-        metrics = execute(scenario, spec.options)
+        metrics = execute(scenario)
         metrics["preset"] = spec.preset_label  # not the variant's temporary path
         row["metrics"] = metrics
     except DivergenceError as exc:

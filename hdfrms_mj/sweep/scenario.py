@@ -1,9 +1,9 @@
 """One run of a sweep as data: the scenario with the run's axis values applied.
 
-:class:`RunSpec` carries everything a worker needs, resolved on the driver (the scenario, the
-controller and its options, and the preset's text when it is not a shipped preset used as
-is), so that a worker on another machine needs only the installed package, not the user's
-files.
+:class:`RunSpec` carries everything a worker needs, resolved on the driver (the scenario: the
+run specification with the run's options applied, and the preset's text when it is not a
+shipped preset used as is), so that a worker on another machine needs only the installed
+package, not the user's files.
 """
 
 from __future__ import annotations
@@ -12,13 +12,10 @@ import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 
-from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.params import shipped_presets
 from hdfrms_mj.runs.scenarios import Scenario, load_scenario
 from hdfrms_mj.sweep import presets
 from hdfrms_mj.sweep.axes import is_preset_path
-
-_SCENARIO_KEYS = ("segments", "controller", "fidelity")
 
 
 @dataclass(frozen=True)
@@ -28,8 +25,7 @@ class RunSpec:
     run_id: int
     values: dict  # axis name -> value, as in the sweep file
     repeat: int
-    scenario: Scenario  # every override applied; preset: a shipped name or a label
-    options: dict  # controller options (critic_start -> w0, critic_init)
+    scenario: Scenario  # every option applied; preset: a shipped name or a label
     preset_label: str  # the preset and its swept parameters, for the tables
     preset_toml: str  # the preset as TOML text when it must travel ("" for a shipped one)
 
@@ -44,33 +40,13 @@ class RunSpec:
     def to_json(self) -> dict:
         """The whole definition as JSON-able data (what a sweep's fingerprint hashes)."""
         return {"run_id": self.run_id, "values": self.values, "repeat": self.repeat,
-                "scenario": dataclasses.asdict(self.scenario), "options": self.options,
+                "scenario": dataclasses.asdict(self.scenario),
                 "preset_label": self.preset_label, "preset_toml": self.preset_toml}
 
 
 @lru_cache(maxsize=64)
 def _base(name: str) -> Scenario:
     return load_scenario(name)
-
-
-def _critic_options(values: dict, controller: str) -> dict:
-    """critic_start k: the critic starts at k times its default weights w0; critic_init:
-    the learning critic's start (the scenario's [critic] table gives the other options)."""
-    if "critic_init" in values:
-        if "critic_start" in values:
-            raise HdfrmsError("critic_init and critic_start are two critic starts: sweep one")
-        if controller != "composite":
-            raise HdfrmsError("critic_init needs the composite controller (its ADP critic)")
-        return {"critic_init": values["critic_init"]}
-    if "critic_start" not in values:
-        return {}
-    if controller == "pid":
-        raise HdfrmsError("critic_start needs the composite or asmc controller (pid has no "
-                          "critic)")
-    from controllers.composite import CompositeConfig
-
-    k = values["critic_start"]
-    return {"w0": tuple(k * w for w in CompositeConfig().w0)}
 
 
 def _preset(values: dict, base: str) -> tuple[str, str]:
@@ -88,7 +64,8 @@ def build_run(run_id: int, base: str, values: dict, repeat: int, seed: int | Non
     """The run with ``values`` applied to scenario ``base`` (or the value of a scenario
     axis); ``seed`` None keeps the scenario's (or the seed axis's) seed."""
     s = _base(values.get("scenario", base))
-    over = {key: values[key] for key in _SCENARIO_KEYS if key in values}
+    over = {key: v for key, v in values.items() if key not in ("scenario", "preset",
+            "uncertainty_scale", "seed") and not is_preset_path(key)}
     if "payload_kg" in values:
         over["payload_kg"] = values["payload_kg"]  # a constant payload
     if duration_s is not None:
@@ -102,5 +79,4 @@ def build_run(run_id: int, base: str, values: dict, repeat: int, seed: int | Non
     over["preset"] = values.get("preset", s.preset)
     scenario = s.with_overrides(**over)
     return RunSpec(run_id=run_id, values=dict(values), repeat=repeat, scenario=scenario,
-                   options=_critic_options(values, scenario.controller),
                    preset_label=label, preset_toml=toml)

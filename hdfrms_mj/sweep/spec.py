@@ -37,8 +37,9 @@ from pathlib import Path
 import numpy as np
 
 from hdfrms_mj.errors import HdfrmsError
+from hdfrms_mj.runs.spec import option_names, unknown
 from hdfrms_mj.sweep import presets
-from hdfrms_mj.sweep.axes import NAMED_AXES, draw, is_preset_path
+from hdfrms_mj.sweep.axes import NAMED_AXES, draw, is_preset_path, spec_axis
 from hdfrms_mj.sweep.scenario import RunSpec, build_run
 
 _SWEEP_KEYS = ("name", "description", "scenario", "seed", "repeats", "duration_s", "max_runs",
@@ -111,6 +112,8 @@ def _axis(where: str, name: str, raw, seed: int) -> tuple:
     where = f"{where}: axis '{name}'"
     if name in NAMED_AXES:
         kind, check = NAMED_AXES[name]
+    elif spec_axis(name) is not None:
+        kind, check = spec_axis(name)
     elif is_preset_path(name):
         boolean = presets.check_path(where, name)
         kind = "bool" if boolean else "float"
@@ -118,15 +121,20 @@ def _axis(where: str, name: str, raw, seed: int) -> tuple:
         def check(w, v):
             return presets.check_value(w, v, boolean)
     else:
-        raise HdfrmsError(f"{where}: unknown axis (known: {', '.join(NAMED_AXES)}, or a "
-                          f"preset parameter as table.key, e.g. fluid.bulk_modulus_pa)")
+        raise HdfrmsError(f"{where}: {unknown(name, [*NAMED_AXES, *option_names()])} "
+                          "(or a preset parameter as table.key, e.g. fluid.bulk_modulus_pa)")
     if isinstance(raw, dict):
         raw = draw(where, name, raw, seed, kind)
     elif not isinstance(raw, list):
         raise HdfrmsError(f"{where}: must be a list of values or a distribution table")
     if not raw:
         raise HdfrmsError(f"{where}: is empty (give at least one value)")
-    return tuple(check(where, v) for v in raw)
+    try:
+        return tuple(check(where, v) for v in raw)
+    except HdfrmsError as exc:
+        message = str(exc)
+        raise HdfrmsError(message if message.startswith(where) else f"{where}: {message}") \
+            from None
 
 
 def _heatmap(where: str, raw, axes: tuple) -> tuple:
