@@ -25,10 +25,16 @@ from hdfrms_mj.outputs.safe_npz import check_npz
 from hdfrms_mj.runs import run_log_schema as schema
 
 
-def save_run_log(path, log: Mapping, scenario: str):
+def save_run_log(path, log: Mapping, scenario: str, spec: Mapping | None = None):
     """Write ``log``'s schema arrays, its model and ``scenario`` to ``path`` (compressed
-    ``.npz``, whole or not at all); returns the path."""
+    ``.npz``, whole or not at all), with ``spec`` (the run specification as ``metrics.json``
+    records it: the designer's side and the plant's) as JSON text ``spec_json``; returns
+    the path."""
+    import json
+
     arrays = schema.saved_arrays(log, scenario)
+    if spec is not None:
+        arrays["spec_json"] = np.array(json.dumps(spec, sort_keys=True))
     return atomic_write(path, lambda p: np.savez_compressed(p, **arrays))
 
 

@@ -85,7 +85,7 @@ def run_scenario(s: Scenario, controller: str | None = None, progress=None,
     if learned is not None:  # the critic learns online (controllers/critic_learning.py)
         metrics["critic_learning"] = learned
     metrics["spec"] = spec.describe(s, designer_kg if designer_kg is not None
-                                    else s.payload.initial_kg)
+                                    else s.payload.initial_kg, cfg.designer, cfg.preset)
     return log, metrics
 
 

@@ -115,7 +115,8 @@ class RunResult:
 
                 write_run_video(self.log, out / "video.mp4", exaggeration, progress)
                 written.append(out / "video.mp4")
-            save_run_log(out / "log.npz", self.log, self.scenario.name)
+            save_run_log(out / "log.npz", self.log, self.scenario.name,
+                         self.metrics.get("spec"))
             written += write_run_plots(self.log, out, f"{self.scenario.name} "
                                                       f"({self.metrics['controller']})")
             write_json(out / "metrics.json", metrics)

@@ -220,8 +220,6 @@ def _special(name, value, meta):
             raise HdfrmsError(f"{name} = {inputs.safe_repr(value)} must be auto, actuators "
                               "or three booleans")
         return tuple(value)
-    if kind == "payload" and value == "estimate":
-        return value
     if kind == "text":
         return inputs.name(value, name)
     raise AssertionError(kind)
@@ -230,8 +228,9 @@ def _special(name, value, meta):
 def check(name: str, value, meta: dict):
     """``value`` of option ``name`` checked against its rule (``meta``) and normalised."""
     kind = meta["kind"]
-    if value is None and kind in ("rate", "payload"):
-        return None
+    if (value is None and kind in ("rate", "payload")) or (kind == "payload"
+                                                            and value == "estimate"):
+        return value
     if kind in ("float", "rate", "payload"):
         return inputs.number(value, name, lo=meta["lo"], hi=meta["hi"],
                              lo_open=meta["lo_open"], unit=_unit(meta))
@@ -346,18 +345,28 @@ def check_critic(s, where: str) -> None:
                           f"critic; {s.controller} has none)")
 
 
-def describe(s, designer_payload_kg: float) -> dict:
+def describe(s, designer_payload_kg: float, designer=None, plant=None) -> dict:
     """The specification as ``metrics.json`` records it: the controller's resolved options,
-    the learning, the probe, both sides (designer, plant with its errors)."""
+    the learning, the probe, both sides (designer, plant with its errors, and each
+    parameter an error changes: the designer's value beside the plant's)."""
     cfg = composite_config(s)
     control = {f.name: getattr(cfg, f.name) for f in fields(Control)}
+    changed = {}
+    if plant is not None and designer is not None and s.plant_errors:
+        from hdfrms_mj.params import error_paths
+
+        for pattern, _ in s.plant_errors:
+            for path in error_paths(plant, pattern):
+                table, key = path.split(".")
+                changed[path] = {"designer": getattr(getattr(designer, table), key),
+                                 "plant": getattr(getattr(plant, table), key)}
     return {"control": _jsonable(control), "learning": asdict(s.learning),
             "probe": asdict(s.probe),
             "designer": {"preset": s.designer.preset or s.preset,
                          "payload": s.designer.payload_kg if s.designer.payload_kg
                          is not None else "plant", "payload_kg": designer_payload_kg},
             "plant": {"preset": s.preset, "fidelity": s.fidelity, "segments": s.segments,
-                      "errors": dict(s.plant_errors)}}
+                      "errors": dict(s.plant_errors), "changed": changed}}
 
 
 def _jsonable(d: dict) -> dict:
