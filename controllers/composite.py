@@ -207,6 +207,8 @@ class CompositeController:
         # run as velocity sources (H12c: 2.4e9 1/s for the motor, 1e3 1/s for the cylinders)
         # ("actuators": only the motor, whose oil column outruns a 10 kHz force loop)
         mode = cfg.velocity_source
+        if mode is None:
+            mode = "actuators" if cfg.servo == "physical" else "auto"
         if mode == "actuators":
             mode = self.actuators.direct_drive.tolist()
         self.velocity_source = (velocity_source_joints(preset, self.rigid, dt)

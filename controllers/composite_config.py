@@ -63,8 +63,8 @@ class CompositeConfig:
     force_scale: float = 300.0  # F_ref = force_scale max(A1, A2) P_s (H14 normalisation)
     servo: str = "paper"  # "paper" (eqs. 81-83) or "physical" (controllers.servo_physical)
     # "auto" (the leakage-damping pole, H12c), "actuators" (the valve model's direct-drive
-    # joints) or three booleans
-    velocity_source: str | tuple = "auto"
+    # joints) or three booleans; None: "actuators" with the physical servo, else "auto"
+    velocity_source: str | tuple | None = None
     # the critic's start and learning (controllers/critic_start.py); defaults: today's law
     critic_start: str = "paper"  # optimal, paper, zero, scaled:K, random:SEED
     critic_law: str = "gradient"  # or "ls"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controllers.adp import critic_gradient, critic_value, design_critic, learn_linear_value
-from controllers.composite import CompositeController
+from controllers.composite import CompositeConfig, CompositeController
 from controllers.lqr import lqr
 from controllers.measurement import SinusoidReference
 from hdfrms_mj.design.amm import AssumedModeModel
@@ -93,7 +93,8 @@ def test_critic_has_no_bias_at_zero_error_and_matches_lqr_value_nearby():
 def _closed_loop(paper, reference, theta0, duration, **options):
     cfg = RunConfig(paper, "paper", 10, PayloadSchedule.constant(0.0), duration_s=duration,
                     theta0=theta0, reference=reference)
-    ctl = make_controller("composite", cfg, vibration=False, learn=False, **options)
+    ctl = make_controller("composite", cfg, CompositeConfig(vibration=False, learn=False,
+                                                            **options))
     return ClosedLoop(cfg, ctl).run()
 
 
@@ -174,7 +175,7 @@ def test_uncertainty_keeps_the_bound_and_sat_chatters_less_than_sgn(paper):
                     uncertainty=Uncertainty(), seed=1)
     logs = {}
     for switching in ("sat", "sgn"):
-        ctl = make_controller("composite", cfg, switching=switching)
+        ctl = make_controller("composite", cfg, CompositeConfig(switching=switching))
         logs[switching] = ClosedLoop(cfg, ctl).run()
     log = logs["sat"]
     e = (log["theta"] - log["theta_ref"])[log["t"] >= 3.0]
@@ -203,7 +204,7 @@ def test_fused_fast_path_gives_the_same_log_as_the_general_path(fidelity, preset
         cfg = RunConfig(load_preset(preset), fidelity, 10,
                         PayloadSchedule.step(600.0, 200.0, 0.1), duration_s=0.3,
                         uncertainty=Uncertainty(), seed=3, fused=fast)
-        ctl = make_controller("composite", cfg, **options)
+        ctl = make_controller("composite", cfg, CompositeConfig.for_fidelity(fidelity, **options))
         loop = ClosedLoop(cfg, ctl)
         logs.append(loop.run())
         assert loop.path == ("fused" if fast else "general")

@@ -69,7 +69,7 @@ def test_defaults_keep_todays_critic():
 
 def _double_integrator(init, seconds, rate=1.0):
     """The compiled learning step on e'' = v + 0.3 sin 2t for joints 2 and 3 (s, rad/s^2)."""
-    cfg = CompositeConfig(critic_init=init, critic_law="ls", learning_rate=rate,
+    cfg = CompositeConfig(critic_start=init, critic_law="ls", learning_rate=rate,
                           probe_amplitude=5.0, probe_end_s=seconds)
     ctl = CompositeController(load_preset("paper"), 0.0, 10, cfg)
     st = ctl.state
@@ -137,7 +137,7 @@ def test_gain_map_and_trust_region():
 
 
 def test_short_plant_run_logs_the_learning():
-    log = api.run("adp-learning", duration_s=6.0, critic_init="optimal").log
+    log = api.run("adp-learning", duration_s=6.0, critic_start="optimal").log
     t = log["t"]
     probe, res = log["probe_current"], log["critic_residual"]
     assert probe.shape == (t.size, 3) and res.shape == (t.size, 2)
@@ -150,13 +150,14 @@ def test_short_plant_run_logs_the_learning():
         < 0.02 * np.linalg.norm(w[0, UNITS])
 
 
-def test_scenario_critic_table(tmp_path):
+def test_scenario_critic_tables(tmp_path):
     s = load_scenario("adp-learning")
-    assert dict(s.critic)["critic_init"] == "scaled:0.2"
+    assert s.control.critic_start == "scaled:0.2" and s.probe.amplitude == 5.0
     text = resources.files("hdfrms_mj.scenarios").joinpath("adp-learning.toml").read_text()
     path = tmp_path / "x.toml"
-    path.write_text(text.replace("probe_seed = 0", "probe_sed = 0"))
-    with pytest.raises(HdfrmsError, match="critic"):
+    path.write_text(text.replace("seed = 0", "sed = 0"))
+    with pytest.raises(HdfrmsError, match=r"\[probe\] unknown option 'probe_sed' \(did you "
+                                          r"mean 'probe_seed'\?\)"):
         load_scenario(str(path))
 
 
@@ -220,9 +221,9 @@ def test_ten_random_starts_converge(tmp_path):
     path.write_text(text.replace("scenario_seed = true", "scenario_seed = true\nduration_s = 25.0"))
     assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "2"]) == 0
     rows = load_rows(tmp_path / "out", 10)
-    assert [r["values"]["critic_init"] for r in rows] == [f"random:{k}" for k in range(10)]
+    assert [r["values"]["critic_start"] for r in rows] == [f"random:{k}" for k in range(10)]
     for row in rows:
-        start = row["values"]["critic_init"]
+        start = row["values"]["critic_start"]
         assert row["status"] == "ok", (start, row["message"])
         m = row["metrics"]["critic_learning"]
         assert 0.1 < m["weight_error_start"] < 0.5, start
@@ -230,17 +231,16 @@ def test_ten_random_starts_converge(tmp_path):
         assert m["converged"], start
 
 
-def test_sweep_axis_critic_init():
-    """critic_init as a sweep axis: checked before anything runs, the composite only."""
+def test_sweep_axis_critic_start():
+    """critic_start as a sweep axis: checked before anything runs, the composite only."""
     from hdfrms_mj.sweep.spec import sweep_from_dict
 
     runs = sweep_from_dict({"sweep": {"scenario": "adp-learning"},
-                            "axes": {"critic_init": ["random:4", "scaled:0.5"]}}).runs()
-    assert [r.options for r in runs] == [{"critic_init": "random:4"},
-                                         {"critic_init": "scaled:0.5"}]
-    for axes, match in (({"critic_init": ["best"]}, "critic_init 'best' must be"),
-                        ({"controller": ["asmc"], "critic_init": ["zero"]}, "composite"),
-                        ({"critic_init": ["zero"], "critic_start": [0.5]}, "sweep one")):
+                            "axes": {"critic_start": ["random:4", "scaled:0.5"]}}).runs()
+    assert [r.scenario.control.critic_start for r in runs] == ["random:4", "scaled:0.5"]
+    for axes, match in (({"critic_start": ["best"]}, "critic_start 'best' must be"),
+                        ({"controller": ["asmc"], "critic_start": ["zero"]}, "composite"),
+                        ({"critic_init": ["zero"]}, "unknown option 'critic_init'")):
         with pytest.raises(HdfrmsError, match=match):
             sweep_from_dict({"sweep": {"scenario": "adp-learning"}, "axes": axes})
 

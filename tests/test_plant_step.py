@@ -94,10 +94,12 @@ def test_the_payload_changes_at_the_step_index_whoever_steps(paper):
     schedule = PayloadSchedule.step(600.0, 200.0, 0.05)
     logs = []
     for fused in (True, False):
-        cfg = RunConfig(paper, "paper", 10, schedule, duration_s=0.1)
+        cfg = RunConfig(paper, "paper", 10, schedule, duration_s=0.1, fused=fused)
         loop = ClosedLoop(cfg, make_controller("composite", cfg))
-        loop.fast_path = fused
         logs.append(loop.run())
+        assert loop.path == ("fused" if fused else "general")  # two paths compared
+    with pytest.raises((AttributeError, TypeError)):  # a frozen, slotted configuration
+        cfg.fast_path = True
     for key in ("theta", "current", "payload", "qpos", "load_pressure"):
         assert logs[0][key].tobytes() == logs[1][key].tobytes(), key
     changed = np.nonzero(logs[0]["payload"] == 200.0)[0][0]

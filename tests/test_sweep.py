@@ -458,7 +458,7 @@ def test_a_run_alone_reports_its_own_failure_as_a_row():
     assert row["status"] == "ok" and row["metrics"]["steps"] == 500
     with pytest.raises(HdfrmsError, match="critic_start needs the composite"):
         sweep_from_dict({"sweep": {"scenario": "nominal-0kg"},
-                         "axes": {"controller": ["pid"], "critic_start": [0.5]}})
+                         "axes": {"controller": ["pid"], "critic_start": ["scaled:0.5"]}})
 
 
 @pytest.mark.slow

@@ -70,7 +70,7 @@ class Uncertainty:
         return self.terms(t, r)[1]
 
 
-@dataclass
+@dataclass(frozen=True, slots=True)
 class RunConfig:
     preset: Preset
     fidelity: str = "paper"

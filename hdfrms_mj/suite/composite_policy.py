@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.composite import PHYSICAL_DEFAULTS, CompositeConfig, CompositeController
+from controllers.composite import FIDELITY_DEFAULTS, CompositeConfig, CompositeController
 from controllers.measurement import Measurement
 from hdfrms_mj.design.actuator_model import actuator_model
 from hdfrms_mj.design.decomposition import peak_flow_currents
@@ -42,7 +42,7 @@ class CompositePolicy:
 
     def __init__(self, preset, segments: int = 8, dt: float = 1e-3, **options):
         self.preset, self.segments, self.dt = preset, segments, dt
-        self.options = dict(PHYSICAL_DEFAULTS, **SUITE_OPTIONS)
+        self.options = dict(FIDELITY_DEFAULTS["physical"], **SUITE_OPTIONS)
         self.options.update(options)
         self.actuators = actuator_model(preset)
         self.i_max = 2.0 * peak_flow_currents(preset)
