@@ -14,7 +14,8 @@ import argparse
 
 from hdfrms_mj import inputs
 from hdfrms_mj.errors import HdfrmsError
-from hdfrms_mj.runs.spec import ERRORS
+
+ERRORS = "plant_errors"  # hdfrms_mj.runs.spec.ERRORS (not imported: the parser stays light)
 
 # flag -> option name: the specification's options that have flags of their own
 FLAGS = {"--critic-start": "critic_start", "--critic-law": "critic_law",

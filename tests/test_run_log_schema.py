@@ -105,7 +105,8 @@ def test_physical_fidelity_adds_its_four_series():
 def test_a_saved_log_reads_back_equal_and_holds_the_schema_keys(tmp_path, short_run):
     short_run.save(tmp_path / "out")
     back = api.load_log(tmp_path / "out" / "log.npz")
-    assert set(back) == set(schema.series_keys("paper")) | {"model_xml", "scenario", "model"}
+    assert set(back) == set(schema.series_keys("paper")) | {"model_xml", "scenario", "model",
+                                                                  "spec_json"}
     for key in schema.series_keys("paper"):
         np.testing.assert_array_equal(back[key], short_run.log[key], err_msg=key)
     assert str(back["scenario"]) == "uncertain-600kg"

@@ -142,7 +142,7 @@ def test_preset_parameter_axis_goes_through_the_preset_loader(tmp_path):
 
 
 @pytest.mark.parametrize("sweep_keys, axes, words", [
-    ("", "payload = [0, 300]", "axis 'payload': unknown axis"),
+    ("", "payload = [0, 300]", "axis 'payload': unknown option 'payload'"),
     ("", "payload_kg = []", "axis 'payload_kg': is empty"),
     ("", "\"fluid.bulk_modulus = [1e9]", "not valid TOML"),
     ("", "\"fluid.bulk_moduls_pa\" = [1e9]", "unknown preset path 'fluid.bulk_moduls_pa'"),
