@@ -80,7 +80,8 @@ def _run(scenario, general=False, controller=None, plant="mujoco", **options):
 
     result = api.run(scenario, controller=controller, plant=plant, fused=not general,
                      **options)
-    assert result.fused is not general
+    fusable = plant == "mujoco" and controller != "pid"
+    assert result.metrics["loop"] == ("fused" if fusable and not general else "general")
     return fingerprint(result.log)
 
 

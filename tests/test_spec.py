@@ -57,11 +57,11 @@ def _error(call) -> str:
     return str(info.value)
 
 
-@pytest.mark.parametrize("what, cli, kwargs, change, axes, line", HOSTILE,
+@pytest.mark.parametrize("cli, kwargs, change, axes, line", [h[1:] for h in HOSTILE],
                          ids=[h[0] for h in HOSTILE])
-def test_a_hostile_value_gives_the_same_one_line_from_every_surface(tmp_path, capsys, what,
-                                                                     cli, kwargs, change,
-                                                                     axes, line):
+def test_a_hostile_value_gives_the_same_one_line_from_every_surface(tmp_path, capsys, cli,
+                                                                     kwargs, change, axes,
+                                                                     line):
     """The CLI, api.run, a scenario file and a sweep file: the same one line (each names
     where it came from before it), before anything runs or is written."""
     from hdfrms_mj.cli import main
@@ -248,3 +248,14 @@ def test_the_saved_log_records_both_sides(tmp_path):
     assert recorded["designer"]["preset"] == "feasible"
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert metrics["spec"] == recorded
+
+
+def test_the_docs_list_every_option_with_its_unit():
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "controller.md").read_text()
+    section = text[text.index("## Run options"):]
+    for name, f in spec.flat_options().items():
+        row = re.search(rf"^\| `{name}` \| `\[(\w+)\]` \| ([^|]+) \|", section, flags=re.M)
+        assert row, f"docs/controller.md, Run options: no row for {name}"
+        assert row.group(2).strip() == f.metadata["unit"], name

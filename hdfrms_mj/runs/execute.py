@@ -77,6 +77,7 @@ def run_scenario(s: Scenario, controller: str | None = None, progress=None,
         "payload": s.payload.initial_kg, "payload_schedule": s.payload.kind,
         "segments": s.segments, "seed": s.seed, "duration_s": s.duration_s,
         "dt_s": s.dt_s, "steps": int(log["steps"]), "wall_time_s": float(log["wall_time_s"]),
+        "loop": loop.path,  # which loop ran: fused or general
         **run_metrics(log),
     }
     if "clipped_fraction" in metrics:  # physical fidelity: do its valves clip at all?
