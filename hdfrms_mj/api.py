@@ -264,34 +264,40 @@ def study(scenario: str | os.PathLike | Scenario, *, compare_amm: bool = False,
         apply) and ``.files`` (the files written, when ``out_dir`` is given).
     """
     from hdfrms_mj.outputs.files import check_output_dir
+    from hdfrms_mj.runs.spec import outputs
 
+    out = outputs(video=video, exaggeration=exaggeration, compare_amm=compare_amm,
+                  compare_switching=compare_switching)
     how = {k: run_kwargs.pop(k) for k in _HOW if k in run_kwargs}
     s = configure(scenario, **run_kwargs)
-    _check_plant(s, how.get("plant", "mujoco"), compare_amm)
-    exaggeration = inputs.exaggeration(exaggeration)
+    _check_plant(s, how.get("plant", "mujoco"), out.compare_amm)
     if out_dir is not None:  # every file it may write, checked before the run
-        check_output_dir(out_dir, run_file_names(video, COMPARISON_FILES))
+        check_output_dir(out_dir, run_file_names(out.video, COMPARISON_FILES))
     result = run(s, progress=progress, **how)
-    if compare_amm:
+    if out.compare_amm:
         result.comparisons.append(amm_comparison(result, progress))
     if s.comparator:
         result.comparisons.append(controller_comparison(result, s.comparator, progress))
-    if compare_switching and result.metrics["controller"] != "pid":
+    if out.compare_switching and result.metrics["controller"] != "pid":
         result.comparisons.append(switching_comparison(result, progress))
     if out_dir is not None:
-        result.save(out_dir, video=video, exaggeration=exaggeration, progress=progress)
+        result.save(out_dir, video=out.video, exaggeration=out.exaggeration,
+                    progress=progress)
     return result
 
 
 def learning_study(scenario: str | os.PathLike | Scenario = "adp-learning", *,
                    payload_kg: float | None = None, duration_s: float | None = None,
                    out_dir: str | os.PathLike | None = None,
-                   progress: Progress | None = None) -> dict:
+                   progress: Progress | None = None, **options) -> dict:
     """The critic's learning study (:mod:`hdfrms_mj.runs.learning`): learning, frozen,
     optimal start and the paper's gradient law; with ``out_dir``, its figures and
-    learning_metrics.json (:mod:`hdfrms_mj.outputs.learning_plots`)."""
+    learning_metrics.json (:mod:`hdfrms_mj.outputs.learning_plots`). ``options``: the run
+    specification's, as for :func:`configure` (``window_s=2.0``, ``probe_amplitude=3.0``)."""
     from hdfrms_mj.runs.learning import learning_study as study_runs
 
+    if options:
+        scenario = configure(scenario, **options)
     result = study_runs(scenario, payload_kg=payload_kg, duration_s=duration_s,
                         progress=progress)
     if out_dir is not None:

@@ -259,3 +259,20 @@ def test_the_docs_list_every_option_with_its_unit():
         row = re.search(rf"^\| `{name}` \| `\[(\w+)\]` \| ([^|]+) \|", section, flags=re.M)
         assert row, f"docs/controller.md, Run options: no row for {name}"
         assert row.group(2).strip() == f.metadata["unit"], name
+
+
+def test_a_sweep_axis_of_plant_errors_reaches_the_plant_only():
+    from hdfrms_mj.sweep.runner import run_one
+    from hdfrms_mj.sweep.spec import sweep_from_dict
+
+    runs = sweep_from_dict({"sweep": {"scenario": "nominal-0kg", "duration_s": 0.02},
+                            "axes": {"preset": ["feasible"], "fidelity": ["physical"],
+                                     "plant_errors.*.spool_bandwidth_hz": [0.5, 2.0]}}).runs()
+    rows = [run_one(r) for r in runs]
+    assert [r["status"] for r in rows] == ["ok", "ok"], rows
+    for factor, row in zip((0.5, 2.0), rows, strict=True):
+        changed = row["metrics"]["spec"]["plant"]["changed"]["cylinder3.spool_bandwidth_hz"]
+        assert changed["plant"] == factor * changed["designer"]
+    with pytest.raises(HdfrmsError, match="relief_pressure_pa must exceed supply_pa"):
+        sweep_from_dict({"sweep": {"scenario": "nominal-0kg"},
+                         "axes": {"plant_errors.fluid.supply_pa": [1.5]}})

@@ -18,6 +18,7 @@ The groups (frozen, slotted dataclasses; each field's ``metadata``: ``kind``, ``
 - :class:`Designer`: what the controller is designed from: its preset (default: the
   plant's) and its payload (a mass, ``"estimate"``: from the first measurement, or the
   plant's initial payload);
+- :class:`Outputs`: what a study writes and compares beside the run (``api.study``);
 - plant errors: multiplicative factors on the plant's preset parameters by TOML path
   (``cylinder2.discharge_coefficient``; ``*.KEY``: that key of every actuator, with
   ``fnmatch`` patterns in the key, ``*.*friction*``), :func:`hdfrms_mj.params.apply_errors`.
@@ -158,6 +159,24 @@ class Designer:
     payload_kg: float | str | None = _o(None, "payload", "kg", "the designer's payload: a "
                                         "mass, estimate, or None: the plant's initial",
                                         lo=0.0, hi=inputs.MAX_PAYLOAD_KG)
+
+
+@dataclass(frozen=True, slots=True)
+class Outputs:
+    """What a study writes and compares (``api.study``, ``hdfrms run``/``demo``; the folder
+    itself is checked by :func:`hdfrms_mj.outputs.files.check_output_dir`)."""
+
+    video: bool = _o(False, "bool", doc="also write video.mp4")
+    exaggeration: float = _o(1.0, "float", "-", "factor on link 3's deflection in the video",
+                             lo=0.0, lo_open=True, hi=inputs.MAX_EXAGGERATION)
+    compare_amm: bool = _o(False, "bool", doc="also run on the assumed-mode model")
+    compare_switching: bool = _o(False, "bool", doc="also run with sgn against sat")
+
+
+def outputs(**values) -> Outputs:
+    """The study's outputs, each value checked."""
+    return Outputs(**{f.name: check(f.name, values[f.name], f.metadata)
+                      for f in fields(Outputs) if f.name in values})
 
 
 GROUPS = {"control": (Control, ""), "learning": (Learning, ""), "probe": (Probe, "probe_"),

@@ -9,10 +9,11 @@ package, not the user's files.
 from __future__ import annotations
 
 import dataclasses
+import tomllib
 from dataclasses import dataclass
 from functools import lru_cache
 
-from hdfrms_mj.params import shipped_presets
+from hdfrms_mj.params import apply_errors, load_preset, preset_from_dict, shipped_presets
 from hdfrms_mj.runs.scenarios import Scenario, load_scenario
 from hdfrms_mj.sweep import presets
 from hdfrms_mj.sweep.axes import is_preset_path
@@ -78,5 +79,9 @@ def build_run(run_id: int, base: str, values: dict, repeat: int, seed: int | Non
     label, toml = _preset(values, s.preset)
     over["preset"] = values.get("preset", s.preset)
     scenario = s.with_overrides(**over)
+    if scenario.plant_errors:  # each error's path and effect, checked before anything runs
+        preset = preset_from_dict(tomllib.loads(toml), label) if toml \
+            else load_preset(over["preset"])
+        apply_errors(preset, scenario.plant_errors)
     return RunSpec(run_id=run_id, values=dict(values), repeat=repeat, scenario=scenario,
                    preset_label=label, preset_toml=toml)
