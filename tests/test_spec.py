@@ -276,3 +276,17 @@ def test_a_sweep_axis_of_plant_errors_reaches_the_plant_only():
     with pytest.raises(HdfrmsError, match="relief_pressure_pa must exceed supply_pa"):
         sweep_from_dict({"sweep": {"scenario": "nominal-0kg"},
                          "axes": {"plant_errors.fluid.supply_pa": [1.5]}})
+
+
+def test_every_field_a_user_may_set_of_the_controllers_configuration_is_an_option():
+    """CompositeConfig's fields are the specification's control, learning and probe options
+    (the slow law is the controller's name): none is left unreachable."""
+    from controllers.composite_config import CompositeConfig
+
+    config = {f.name for f in dataclasses.fields(CompositeConfig)} - {"slow_law"}
+    options = {f.name for f in dataclasses.fields(spec.Control)} \
+        | {f.name for f in dataclasses.fields(spec.Learning)} \
+        | {f"probe_{f.name}" for f in dataclasses.fields(spec.Probe)}
+    assert config == options
+    assert spec.composite_config(api.configure("nominal-0kg")) == \
+        CompositeConfig.for_fidelity("paper")
