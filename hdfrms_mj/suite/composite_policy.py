@@ -29,12 +29,10 @@ from controllers.composite import FIDELITY_DEFAULTS, CompositeConfig, CompositeC
 from controllers.measurement import Measurement
 from hdfrms_mj.design.actuator_model import actuator_model
 from hdfrms_mj.design.decomposition import peak_flow_currents
-from hdfrms_mj.design.rigid import rigid_dynamics, rigid_parameters
-from hdfrms_mj.plant.geometry import length_and_arm
+from hdfrms_mj.design.payload_estimate import PAYLOAD_RANGE_KG, estimate_payload
 
 SUITE_XI = (2.7, 1.8, 0.7)
 SUITE_OPTIONS = {"xi": SUITE_XI, "start_blend_s": 0.05, "schedule_every": 50, "learn": False}
-PAYLOAD_RANGE_KG = (0.0, 600.0)
 
 
 class CompositePolicy:
@@ -53,23 +51,11 @@ class CompositePolicy:
 
     def estimate_payload(self, theta, chamber) -> float:
         """The payload (kg) whose holding force at theta matches cylinder 2's measured force,
-        interpolated between the designer's rigid models at the ends of the range."""
+        interpolated between the designer's rigid models at the ends of the range (the run
+        specification's designer payload ``estimate``, hdfrms_mj.design.payload_estimate)."""
         act = self.actuators
         force = act.area1[1] * chamber[1, 0] - act.area2[1] * chamber[1, 1]
-        lo, hi = PAYLOAD_RANGE_KG
-        f_lo, f_hi = (self._holding_force(theta, m) for m in (lo, hi))
-        kg = lo + (force - f_lo) * (hi - lo) / (f_hi - f_lo)
-        return float(np.clip(kg, lo, hi))
-
-    def _holding_force(self, theta, payload_kg) -> float:
-        """Cylinder 2's force (N) that holds the rigid arm at rest at theta: G1_2 / J_2."""
-        mass, bias, gravity = np.zeros((3, 3)), np.zeros(3), np.zeros(3)
-        rigid_dynamics(np.asarray(theta, float), np.zeros(3),
-                       rigid_parameters(self.preset, payload_kg), mass, bias, gravity)
-        act = self.actuators
-        _, arm = length_and_arm(theta[1], act.mount_a[1], act.mount_b[1], act.mount_offset[1],
-                                0.0)
-        return float(gravity[1] / arm)
+        return estimate_payload(self.preset, theta, force, PAYLOAD_RANGE_KG)
 
     def reset(self) -> None:
         """A new episode: the controller is designed at its first observation."""
