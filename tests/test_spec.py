@@ -140,12 +140,14 @@ def test_the_specification_is_frozen_and_the_fidelity_defaults_are_recorded():
         spec.Control().switching = "sgn"
     with pytest.raises((AttributeError, TypeError)):
         spec.Control().fast_path = True
+    from hdfrms_mj.runs.execute import describe_spec
+
     s = api.configure("nominal-0kg", fidelity="physical", preset="feasible")
-    described = spec.describe(s, 0.0)["control"]
+    described = describe_spec(s, 0.0)["control"]
     assert described["servo"] == "physical" and described["xi"] == [2.7, 1.8, 0.7]
     assert described["omega"] == [30.0, 30.0, 30.0]
     assert described["velocity_source"] == "actuators"
-    assert spec.describe(api.configure("nominal-0kg"), 0.0)["control"]["servo"] == "paper"
+    assert describe_spec(api.configure("nominal-0kg"), 0.0)["control"]["servo"] == "paper"
 
 
 # -- plant errors ------------------------------------------------------------------------------

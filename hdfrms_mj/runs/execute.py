@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict, fields
+
 import numpy as np
 
 from hdfrms_mj.params import apply_errors, load_preset
@@ -85,9 +87,37 @@ def run_scenario(s: Scenario, controller: str | None = None, progress=None,
     learned = learning_run_metrics(ctl, log)
     if learned is not None:  # the critic learns online (controllers/critic_learning.py)
         metrics["critic_learning"] = learned
-    metrics["spec"] = spec.describe(s, designer_kg if designer_kg is not None
+    metrics["spec"] = describe_spec(s, designer_kg if designer_kg is not None
                                     else s.payload.initial_kg, cfg.designer, cfg.preset)
     return log, metrics
+
+
+def describe_spec(s, designer_payload_kg: float, designer=None, plant=None) -> dict:
+    """The specification as ``metrics.json`` records it: the controller's resolved options,
+    the learning, the probe, both sides (designer, plant with its errors, and each
+    parameter an error changes: the designer's value beside the plant's)."""
+    cfg = spec.composite_config(s)
+    control = {f.name: getattr(cfg, f.name) for f in fields(spec.Control)}
+    changed = {}
+    if plant is not None and designer is not None and s.plant_errors:
+        from hdfrms_mj.params import error_paths
+
+        for pattern, _ in s.plant_errors:
+            for path in error_paths(plant, pattern):
+                table, key = path.split(".")
+                changed[path] = {"designer": getattr(getattr(designer, table), key),
+                                 "plant": getattr(getattr(plant, table), key)}
+    return {"control": _jsonable(control), "learning": asdict(s.learning),
+            "probe": asdict(s.probe),
+            "designer": {"preset": s.designer.preset or s.preset,
+                         "payload": s.designer.payload_kg if s.designer.payload_kg
+                         is not None else "plant", "payload_kg": designer_payload_kg},
+            "plant": {"preset": s.preset, "fidelity": s.fidelity, "segments": s.segments,
+                      "errors": dict(s.plant_errors), "changed": changed}}
+
+
+def _jsonable(d: dict) -> dict:
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
 
 def high_frequency_current(log, window_s: float = 0.02) -> list[float]:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from hdfrms_mj import inputs
 from hdfrms_mj.errors import HdfrmsError
-from hdfrms_mj.params import check_payload, check_segments
+from hdfrms_mj.params import check_segments
 from hdfrms_mj.plant.payload import KINDS, PayloadSchedule
 from hdfrms_mj.runs import spec
 from hdfrms_mj.runs.spec import Control, Designer, Learning, Probe
@@ -30,7 +30,7 @@ _KEYS = {"name", "description", "controller", "comparator", "preset", "fidelity"
 _OPTIONAL = {"comparator", "description", *spec.GROUPS, spec.ERRORS}
 _PAYLOAD_KEYS = {"kind", "initial_kg", "final_kg", "start_s", "end_s"}
 _UNC_KEYS = {"enabled", "scale"}
-CONTROLLERS = ("composite", "asmc", "pid")
+CONTROLLERS = spec.CONTROLLERS
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,22 +69,8 @@ class Scenario:
             kw[group] = replace(getattr(self, group), **values)
         if errors:
             kw["plant_errors"] = tuple(sorted({**dict(self.plant_errors), **errors}.items()))
-        if "uncertainty_scale" in kw:
-            kw["uncertainty_scale"] = _scale(kw["uncertainty_scale"], where)
-        if "theta0_rad" in kw:
-            kw["theta0_rad"] = _theta0(kw["theta0_rad"], where)
-        if "payload_kg" in kw:
-            mass = check_payload(kw.pop("payload_kg"), "payload_kg")
-            kw["payload"] = PayloadSchedule.constant(mass)
-        if "duration_s" in kw:
-            kw["duration_s"] = inputs.duration_s(kw["duration_s"], f"{where}: duration_s")
-        if "seed" in kw:
-            kw["seed"] = inputs.seed(kw["seed"], f"{where}: seed")
-        if "segments" in kw:
-            kw["segments"] = inputs.segments(kw["segments"], f"{where}: segments")
-        for key in ("controller", "comparator", "fidelity", "preset"):
-            if key in kw:
-                kw[key] = inputs.name(kw[key], f"{where}: {key}")
+        if "payload_kg" in kw:  # (checked, as every option, by spec.split_options)
+            kw["payload"] = PayloadSchedule.constant(kw.pop("payload_kg"))
         out = replace(self, **kw)
         _validate(out, where)
         return out
@@ -100,20 +86,12 @@ def _number(where, key, value, positive=False, integer=False):
                          lo_open=positive, integer=integer)
 
 
-def check_uncertainty_scale(value, what: str = "uncertainty_scale") -> float:
-    """The factor k on the section 5.2 terms psi and F (0: none), 0 <= k <= 1000."""
-    return inputs.number(value, what, lo=0.0, hi=1000.0)
-
-
 def _scale(value, where: str) -> float:
-    return check_uncertainty_scale(value, f"{where}: uncertainty_scale")
+    return spec.SCENARIO_CHECKS["uncertainty_scale"](f"{where}: uncertainty_scale", value)
 
 
 def _theta0(value, where: str) -> tuple:
-    if not isinstance(value, list | tuple) or len(value) != 3:
-        raise HdfrmsError(f"{where}: theta0_rad must be a list of 3 angles")
-    return tuple(inputs.number(v, f"{where}: theta0_rad", lo=-10.0, hi=10.0, unit="rad")
-                 for v in value)
+    return spec.SCENARIO_CHECKS["theta0_rad"](f"{where}: theta0_rad", value)
 
 
 def _validate(s: Scenario, where: str) -> None:

@@ -39,8 +39,8 @@ from controllers.composite_config import FIDELITY_DEFAULTS, CompositeConfig
 from hdfrms_mj import inputs
 from hdfrms_mj.errors import HdfrmsError
 
-__all__ = ["FIDELITY_DEFAULTS", "Control", "Designer", "Learning", "Probe", "check",
-           "composite_config", "describe", "option_names", "split_options"]
+__all__ = ["FIDELITY_DEFAULTS", "Control", "Designer", "Learning", "Outputs", "Probe",
+           "check", "composite_config", "option_names", "split_options"]
 
 ERRORS = "plant_errors"
 
@@ -183,10 +183,41 @@ GROUPS = {"control": (Control, ""), "learning": (Learning, ""), "probe": (Probe,
           "designer": (Designer, "designer_")}
 _FLAT = {prefix + f.name: (group, f) for group, (cls, prefix) in GROUPS.items()
          for f in fields(cls)}
-# options of the scenario itself (checked by runs/scenarios.py)
-SCENARIO_OPTIONS = ("controller", "comparator", "preset", "fidelity", "payload_kg",
-                    "segments", "duration_s", "seed", "uncertainty", "uncertainty_scale",
-                    "theta0_rad")
+CONTROLLERS = ("composite", "asmc", "pid")
+FIDELITIES = ("paper", "physical")
+
+
+def _flag(name, value):
+    if not isinstance(value, bool):
+        raise HdfrmsError(f"{name} = {inputs.safe_repr(value)} must be true or false")
+    return value
+
+
+def _controller(name, value):
+    if name == "comparator" and value == "":
+        return value
+    if not isinstance(value, str) or value not in CONTROLLERS:
+        raise HdfrmsError(f"unknown {name} '{inputs.printable(str(value))}' (known: "
+                          f"{', '.join(CONTROLLERS)})")
+    return value
+
+
+def _angles(name, value):
+    return _floats(name, value, {"size": 3, "lo": -10.0, "hi": 10.0, "lo_open": False,
+                                 "unit": "rad"})
+
+
+# the scenario's own options: name -> check(name, value) (the limits of hdfrms_mj.inputs)
+SCENARIO_CHECKS = {
+    "controller": _controller, "comparator": _controller,
+    "preset": lambda n, v: inputs.name(v, n), "fidelity": lambda n, v: _choice(n, v, FIDELITIES),
+    "payload_kg": lambda n, v: inputs.payload_kg(v, n),
+    "segments": lambda n, v: inputs.segments(v, n),
+    "duration_s": lambda n, v: inputs.duration_s(v, n), "seed": lambda n, v: inputs.seed(v, n),
+    "uncertainty": _flag, "theta0_rad": _angles,
+    "uncertainty_scale": lambda n, v: inputs.number(v, n, lo=0.0, hi=1000.0),
+}
+SCENARIO_OPTIONS = tuple(SCENARIO_CHECKS)
 
 
 def flat_options() -> dict:
@@ -216,8 +247,8 @@ def _unit(meta) -> str:
 
 def _choice(name, value, choices):
     if not isinstance(value, str) or value not in choices:
-        raise HdfrmsError(f"{name} {inputs.safe_repr(value)} must be one of "
-                          f"{', '.join(choices)}")
+        shown = inputs.printable(value) if isinstance(value, str) else inputs.safe_repr(value)
+        raise HdfrmsError(f"{name} '{shown}' must be one of {', '.join(choices)}")
     return value
 
 
@@ -282,7 +313,7 @@ def split_options(options: dict) -> tuple[dict, dict, dict]:
         if value is None:
             continue
         if name in SCENARIO_OPTIONS:
-            scenario[name] = value
+            scenario[name] = SCENARIO_CHECKS[name](name, value)
         elif name == ERRORS:
             errors.update(check_errors(value))
         elif isinstance(name, str) and name.startswith(ERRORS + "."):
@@ -362,31 +393,3 @@ def check_critic(s, where: str) -> None:
     if changed:
         raise HdfrmsError(f"{where}: {changed[0]} needs the composite controller (its ADP "
                           f"critic; {s.controller} has none)")
-
-
-def describe(s, designer_payload_kg: float, designer=None, plant=None) -> dict:
-    """The specification as ``metrics.json`` records it: the controller's resolved options,
-    the learning, the probe, both sides (designer, plant with its errors, and each
-    parameter an error changes: the designer's value beside the plant's)."""
-    cfg = composite_config(s)
-    control = {f.name: getattr(cfg, f.name) for f in fields(Control)}
-    changed = {}
-    if plant is not None and designer is not None and s.plant_errors:
-        from hdfrms_mj.params import error_paths
-
-        for pattern, _ in s.plant_errors:
-            for path in error_paths(plant, pattern):
-                table, key = path.split(".")
-                changed[path] = {"designer": getattr(getattr(designer, table), key),
-                                 "plant": getattr(getattr(plant, table), key)}
-    return {"control": _jsonable(control), "learning": asdict(s.learning),
-            "probe": asdict(s.probe),
-            "designer": {"preset": s.designer.preset or s.preset,
-                         "payload": s.designer.payload_kg if s.designer.payload_kg
-                         is not None else "plant", "payload_kg": designer_payload_kg},
-            "plant": {"preset": s.preset, "fidelity": s.fidelity, "segments": s.segments,
-                      "errors": dict(s.plant_errors), "changed": changed}}
-
-
-def _jsonable(d: dict) -> dict:
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}

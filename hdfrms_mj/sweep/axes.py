@@ -29,12 +29,10 @@ import numpy as np
 
 from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.runs import spec
-from hdfrms_mj.runs.scenarios import CONTROLLERS, check_uncertainty_scale
 
 AXIS_STREAM = 0x5EED  # first spawn-key word of an axis's draws (run seeds use (run_id,))
 DISTRIBUTIONS = {"uniform": ("low", "high"), "loguniform": ("low", "high"),
                  "normal": ("mean", "std"), "integers": ("low", "high")}
-FIDELITIES = ("paper", "physical")
 
 
 def _number(where: str, value, minimum=None, strict=False) -> float:
@@ -57,14 +55,6 @@ def _integer(where: str, value, minimum: int) -> int:
     return int(value)
 
 
-def _choice(known: tuple):
-    def check(where: str, value):
-        if not isinstance(value, str) or value not in known:
-            raise HdfrmsError(f"{where}: value {value!r} must be one of {', '.join(known)}")
-        return value
-    return check
-
-
 def _text(where: str, value) -> str:
     if not isinstance(value, str) or not value:
         raise HdfrmsError(f"{where}: value {value!r} must be a name or a path (a string)")
@@ -73,15 +63,21 @@ def _text(where: str, value) -> str:
 
 # name -> (kind, check(where, value) -> stored value); kind "int" and "float" take
 # distributions, the others only lists
+def _scenario_check(name: str):
+    """The run specification's check of a scenario option, as an axis's check."""
+    check = spec.SCENARIO_CHECKS[name]
+    return lambda _w, v: check(name, v)
+
+
 NAMED_AXES = {
     "scenario": ("text", _text),
-    "payload_kg": ("float", lambda w, v: _number(w, v, 0.0)),
-    "uncertainty_scale": ("float", lambda _w, v: check_uncertainty_scale(v)),
-    "seed": ("int", lambda w, v: _integer(w, v, 0)),
-    "controller": ("text", _choice(CONTROLLERS)),
-    "fidelity": ("text", _choice(FIDELITIES)),
+    "payload_kg": ("float", _scenario_check("payload_kg")),
+    "uncertainty_scale": ("float", _scenario_check("uncertainty_scale")),
+    "seed": ("int", _scenario_check("seed")),
+    "controller": ("text", _scenario_check("controller")),
+    "fidelity": ("text", _scenario_check("fidelity")),
     "preset": ("text", _text),
-    "segments": ("int", lambda w, v: _integer(w, v, 1)),
+    "segments": ("int", _scenario_check("segments")),
 }
 
 
