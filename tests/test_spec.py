@@ -134,6 +134,32 @@ def test_every_option_is_reachable_from_every_surface(tmp_path, name):
         (tuple(value) if isinstance(value, list) else value)
 
 
+SCENARIO_SAMPLES = {"controller": "asmc", "comparator": "asmc", "preset": "feasible",
+                    "fidelity": "physical", "payload_kg": 150.0, "segments": 5,
+                    "duration_s": 2.0, "seed": 7, "uncertainty": True,
+                    "uncertainty_scale": 2.0, "theta0_rad": (0.5, 0.2, 0.1)}
+
+
+@pytest.mark.parametrize("name", spec.SCENARIO_OPTIONS)
+def test_every_scenario_option_is_reachable_by_keyword_set_and_axis(tmp_path, name):
+    from hdfrms_mj.cli import build_parser
+    from hdfrms_mj.run_options import spec_options
+    from hdfrms_mj.sweep.spec import sweep_from_dict
+
+    value = SCENARIO_SAMPLES[name]
+    by_api = api.configure("nominal-0kg", **{name: value})
+    args = build_parser().parse_args(["run", "nominal-0kg", "--out", str(tmp_path / "o"),
+                                      "--set", f"{name}={_toml(value)}"])
+    by_cli = api.configure("nominal-0kg", **spec_options(args))
+    (run,) = sweep_from_dict({"sweep": {"scenario": "nominal-0kg", "scenario_seed": True},
+                              "axes": {name: [value]}}).runs()
+    assert by_cli == by_api
+    # (a sweep's uncertainty_scale axis also switches the uncertainty on where k > 0)
+    assert run.scenario == by_api or (name == "uncertainty_scale" and run.scenario ==
+                                      dataclasses.replace(by_api, uncertainty=True))
+    assert by_api != api.configure("nominal-0kg")  # the option changed the scenario
+
+
 def test_the_specification_is_frozen_and_the_fidelity_defaults_are_recorded():
     # (frozen and slotted: Python 3.11 answers TypeError, later ones FrozenInstanceError)
     with pytest.raises((AttributeError, TypeError)):

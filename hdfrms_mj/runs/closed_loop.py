@@ -104,7 +104,8 @@ def make_controller(name: str, cfg: RunConfig, config=None):
         else cfg.designer_payload_kg
     preset = cfg.preset if cfg.designer is None else cfg.designer
     if name in ("composite", "asmc"):
-        config = config or CompositeConfig.for_fidelity(cfg.fidelity)
+        if config is None:
+            config = CompositeConfig.for_fidelity(cfg.fidelity)
         config = replace(config, slow_law="adp" if name == "composite" else "asmc")
         return CompositeController(preset, designer, cfg.segments, config, cfg.reference)
     if name == "pid":

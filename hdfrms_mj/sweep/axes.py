@@ -87,6 +87,9 @@ def spec_axis(name: str):
     if name.startswith(spec.ERRORS + "."):
         path = name[len(spec.ERRORS) + 1:]
         return "float", lambda _w, v: spec.check_errors({path: v})[path]
+    if name in spec.SCENARIO_CHECKS:  # the scenario's options without an axis of their own
+        check = spec.SCENARIO_CHECKS[name]
+        return ("float" if name == "duration_s" else "value"), lambda _w, v: check(name, v)
     flat = spec.flat_options()
     if name not in flat:
         return None
