@@ -318,3 +318,16 @@ def test_every_field_a_user_may_set_of_the_controllers_configuration_is_an_optio
     assert config == options
     assert spec.composite_config(api.configure("nominal-0kg")) == \
         CompositeConfig.for_fidelity("paper")
+
+
+def test_a_sweep_file_is_read_through_the_one_reader(tmp_path):
+    """Size, NUL and nesting checks apply to sweep files as to scenario files."""
+    from hdfrms_mj.sweep.spec import load_sweep
+
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b"[sweep]\x00\n")
+    assert "NUL bytes" in _error(lambda: load_sweep(str(binary)))
+    deep = tmp_path / "deep.toml"
+    deep.write_text("[sweep]\nscenario = \"nominal-0kg\"\n[axes]\nseed = " + "[" * 20
+                    + "]" * 20 + "\n")
+    assert "nested deeper" in _error(lambda: load_sweep(str(deep)))

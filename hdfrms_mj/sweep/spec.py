@@ -29,13 +29,13 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from hdfrms_mj import inputs
 from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.runs.spec import option_names, unknown
 from hdfrms_mj.sweep import presets
@@ -226,17 +226,13 @@ def load_sweep(name_or_path: str | Path) -> Sweep:
     else:
         path = Path(text_name)
         if not path.is_file():
-            raise HdfrmsError(f"sweep file '{text_name}' is neither a shipped study "
-                              f"({', '.join(shipped_sweeps())}) nor an existing file")
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise HdfrmsError(f"sweep {path}: cannot be read ({exc})") from None
-        source, stem = str(path), path.stem
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise HdfrmsError(f"sweep {source}: not valid TOML ({exc})") from None
+            raise HdfrmsError(f"sweep file '{inputs.printable(text_name)}' is neither a "
+                              f"shipped study ({', '.join(shipped_sweeps())}) nor an "
+                              "existing file")
+        # a regular UTF-8 file of at most 1 MiB, no NUL, TOML nested at most 8 deep
+        text = inputs.read_text(path, "sweep")
+        source, stem = inputs.printable(str(path), 300), path.stem
+    raw = inputs.parse_toml(text, f"sweep {source}")
     return sweep_from_dict(raw, source, stem)
 
 
