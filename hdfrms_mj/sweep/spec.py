@@ -29,16 +29,17 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from hdfrms_mj import inputs
 from hdfrms_mj.errors import HdfrmsError
+from hdfrms_mj.runs.spec import option_names, unknown
 from hdfrms_mj.sweep import presets
-from hdfrms_mj.sweep.axes import NAMED_AXES, draw, is_preset_path
+from hdfrms_mj.sweep.axes import NAMED_AXES, draw, is_preset_path, spec_axis
 from hdfrms_mj.sweep.scenario import RunSpec, build_run
 
 _SWEEP_KEYS = ("name", "description", "scenario", "seed", "repeats", "duration_s", "max_runs",
@@ -111,6 +112,8 @@ def _axis(where: str, name: str, raw, seed: int) -> tuple:
     where = f"{where}: axis '{name}'"
     if name in NAMED_AXES:
         kind, check = NAMED_AXES[name]
+    elif spec_axis(name) is not None:
+        kind, check = spec_axis(name)
     elif is_preset_path(name):
         boolean = presets.check_path(where, name)
         kind = "bool" if boolean else "float"
@@ -118,15 +121,20 @@ def _axis(where: str, name: str, raw, seed: int) -> tuple:
         def check(w, v):
             return presets.check_value(w, v, boolean)
     else:
-        raise HdfrmsError(f"{where}: unknown axis (known: {', '.join(NAMED_AXES)}, or a "
-                          f"preset parameter as table.key, e.g. fluid.bulk_modulus_pa)")
+        raise HdfrmsError(f"{where}: {unknown(name, [*NAMED_AXES, *option_names()])} "
+                          "(or a preset parameter as table.key, e.g. fluid.bulk_modulus_pa)")
     if isinstance(raw, dict):
         raw = draw(where, name, raw, seed, kind)
     elif not isinstance(raw, list):
         raise HdfrmsError(f"{where}: must be a list of values or a distribution table")
     if not raw:
         raise HdfrmsError(f"{where}: is empty (give at least one value)")
-    return tuple(check(where, v) for v in raw)
+    try:
+        return tuple(check(where, v) for v in raw)
+    except HdfrmsError as exc:
+        message = str(exc)
+        raise HdfrmsError(message if message.startswith(where) else f"{where}: {message}") \
+            from None
 
 
 def _heatmap(where: str, raw, axes: tuple) -> tuple:
@@ -218,17 +226,13 @@ def load_sweep(name_or_path: str | Path) -> Sweep:
     else:
         path = Path(text_name)
         if not path.is_file():
-            raise HdfrmsError(f"sweep file '{text_name}' is neither a shipped study "
-                              f"({', '.join(shipped_sweeps())}) nor an existing file")
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise HdfrmsError(f"sweep {path}: cannot be read ({exc})") from None
-        source, stem = str(path), path.stem
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise HdfrmsError(f"sweep {source}: not valid TOML ({exc})") from None
+            raise HdfrmsError(f"sweep file '{inputs.printable(text_name)}' is neither a "
+                              f"shipped study ({', '.join(shipped_sweeps())}) nor an "
+                              "existing file")
+        # a regular UTF-8 file of at most 1 MiB, no NUL, TOML nested at most 8 deep
+        text = inputs.read_text(path, "sweep")
+        source, stem = inputs.printable(str(path), 300), path.stem
+    raw = inputs.parse_toml(text, f"sweep {source}")
     return sweep_from_dict(raw, source, stem)
 
 
