@@ -196,6 +196,37 @@ _RULE_TEXT = {
 }
 
 
+# Physically sensible sizes, by unit (key overrides first): (smallest positive value, largest
+# value). A value outside is refused with the size it has and the bound, before a model is
+# compiled (MuJoCo refuses near-zero lengths and masses; the loop divides by volumes,
+# pressures and velocities). Each range spans decades on both sides of the shipped presets.
+SIZES = {
+    "link1_length_m": (0.1, 100.0), "link2_length_m": (0.1, 100.0),
+    "link3_length_m": (0.1, 100.0), "bulk_modulus_pa": (1e6, 1e11),
+    "supply_pa": (1e4, 1e9), "laminar_pressure_pa": (1.0, 1e8),
+    "discharge_coefficient": (1e-3, 10.0),
+    "m": (1e-3, 1e3), "kg/m": (0.0, 1e6), "N m^2": (1e-3, 1e13), "kg": (0.0, 1e6),
+    "m/s^2": (0.0, 1e3), "Pa": (1.0, 1e10), "kg/m^3": (1.0, 1e5), "m^3/rad": (1e-9, 10.0),
+    "m/A": (1e-6, 10.0), "m^3/(Pa s)": (0.0, 1e-6), "m^3": (1e-9, 10.0), "m^2": (1e-8, 100.0),
+    "N m s/rad": (0.0, 1e9), "N m": (0.0, 1e9), "N s/m": (0.0, 1e9), "N": (0.0, 1e9),
+    "A": (1e-6, 1e3), "Hz": (1e-2, 1e6), "m/s": (1e-6, 100.0), "rad": (-100.0, 100.0),
+}
+MIN_LINK_MASS_KG = 0.01  # rho L of each link: MuJoCo needs a mass and inertia for each piece
+
+
+def _check_size(where: str, key: str, value: float, unit: str, rule: str) -> None:
+    """Refuse a physically absurd size (:data:`SIZES`): the value, its unit and the bound
+    (the lower bound for positive quantities only: zero switches the others off)."""
+    lo, hi = SIZES.get(key) or SIZES.get(unit, (0.0, math.inf))
+    unit = f" {unit}" if unit != "-" else ""
+    if value > hi:
+        raise HdfrmsError(f"{where} {key} = {value:g}{unit} is physically absurd: at most "
+                          f"{hi:g}{unit} is accepted")
+    if rule != NONNEGATIVE and value < lo:
+        raise HdfrmsError(f"{where} {key} = {value:g}{unit} is physically absurd: at least "
+                          f"{lo:g}{unit} is accepted")
+
+
 def _check_value(where: str, key: str, value, rule: str, unit: str) -> float | bool:
     """Apply one rule; return the value in its stored type."""
     fail = f"{where} {key} = {value!r} {_RULE_TEXT[rule]}" + (f" ({unit})" if unit != "-" else "")
@@ -218,6 +249,8 @@ def _check_value(where: str, key: str, value, rule: str, unit: str) -> float | b
     }[rule]
     if not ok:
         raise HdfrmsError(fail)
+    if rule != FRACTION:
+        _check_size(where, key, value, unit, rule)
     return value
 
 
@@ -241,6 +274,13 @@ def _build_table(source: str, table: str, cls, raw) -> object:
 def _cross_checks(source: str, p: Preset) -> None:
     """Rules that relate several keys."""
     m = p.mechanism
+    for i in (1, 2, 3):
+        length, rho = getattr(m, f"link{i}_length_m"), getattr(m, f"link{i}_density_kg_m")
+        if length * rho < MIN_LINK_MASS_KG:
+            raise HdfrmsError(
+                f"preset {source}: [mechanism] link {i} weighs rho{i} L{i} = {rho:g} kg/m x "
+                f"{length:g} m = {rho * length:g} kg, physically absurd (at least "
+                f"{MIN_LINK_MASS_KG:g} kg)")
     if m.link1_radius_top_m > m.link1_radius_bottom_m:
         raise HdfrmsError(
             f"preset {source}: [mechanism] link1_radius_top_m must not exceed link1_radius_bottom_m"

@@ -157,10 +157,14 @@ def test_bad_rig_files_fail_with_one_line(tmp_path, capsys, case):
     assert not out.exists()
 
 
-def test_mujocos_warnings_join_the_one_line_of_a_diverging_command(tmp_path, capfd):
-    """A supply of 1e300 Pa: MuJoCo warns (non-finite control and acceleration) and resets;
-    the command prints one line with the time, the joint and MuJoCo's own words, no raw
-    WARNING lines, and writes nothing."""
+def test_mujocos_warnings_join_the_one_line_of_a_diverging_command(tmp_path, capfd,
+                                                                    monkeypatch):
+    """A supply of 1e300 Pa (let past the file's size check, which refuses it): MuJoCo warns
+    (non-finite control and acceleration) and resets; the command prints one line with the
+    time, the joint and MuJoCo's own words, no raw WARNING lines, and writes nothing."""
+    from hdfrms_mj.tools import rig_spec
+
+    monkeypatch.setitem(rig_spec.SIZES, "supply_pa", (1e4, math.inf, "Pa"))
     bad = tmp_path / "bad.toml"
     bad.write_text(re.sub(r"(?m)^supply_pa = .*$", "supply_pa = 1e300", TEXT))
     code = main(["rig", str(bad), "--out", str(tmp_path / "out")])

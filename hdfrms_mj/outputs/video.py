@@ -20,6 +20,7 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 
+from hdfrms_mj import inputs
 from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.outputs.files import atomic_write
 from hdfrms_mj.outputs.safe_model import compile_untrusted
@@ -69,12 +70,24 @@ def _fitting_camera(model, data, qpos_rows, hinges, exaggeration, aspect):
     return cam
 
 
+def check_span(log) -> float:
+    """The end time (s) of ``log``'s ``t``, a replay's span from t = 0: refused unless within
+    (0, :data:`~hdfrms_mj.inputs.MAX_DURATION_S`], before any frame is counted or
+    allocated (a span of 3e10 s would ask 9e11 frame times)."""
+    end = float(np.asarray(log["t"])[-1])
+    if not 0.0 < end <= inputs.MAX_DURATION_S:
+        raise HdfrmsError(f"the run to render ends at t = {end:.6g} s: a replay spans "
+                          f"0 < t <= {inputs.MAX_DURATION_S:g} s (a run's longest)")
+    return end
+
+
 def iter_frames(log, exaggeration: float = 1.0, camera: str = "front", size=SIZE,
                 fps: int = FPS) -> Iterator[tuple[float, np.ndarray]]:
     """``(t_s, frame)`` of the run ``log`` (checked against the run-log schema: it needs t,
-    qpos, payload, model_xml), ``fps`` per simulated second, hinge angles times
-    ``exaggeration``; one frame at a time."""
+    qpos, payload, model_xml; its span by :func:`check_span`), ``fps`` per simulated
+    second, hinge angles times ``exaggeration``; one frame at a time."""
     run_log_schema.check(log, "the run to render", required=run_log_schema.REPLAY_KEYS)
+    check_span(log)
     os.environ.setdefault("MUJOCO_GL", "egl")
     import mujoco
     from PIL import Image, ImageDraw
@@ -134,13 +147,26 @@ def write_video(frames, path, fps: int = FPS, size=SIZE) -> int:
 
     def write(tmp):
         nonlocal count
-        with mediapy.VideoWriter(str(tmp), shape=tuple(size), fps=fps, codec="h264") as w:
-            for frame in frames:
-                w.add_image(frame)
-                count += 1
+        try:
+            with mediapy.VideoWriter(str(tmp), shape=tuple(size), fps=fps, codec="h264") as w:
+                for frame in frames:
+                    w.add_image(frame)
+                    count += 1
+        except (RuntimeError, OSError) as exc:  # ffmpeg failed: a full disk, a lost pipe
+            raise HdfrmsError(f"cannot write {inputs.printable(str(path))}: {_reason(exc)}") \
+                from None
 
     atomic_write(path, write)
     return count
+
+
+def _reason(exc: BaseException) -> str:
+    """The cause of a failed encode in a few words (ffmpeg's last line, its errno text)."""
+    text = getattr(exc, "strerror", None) or str(exc)
+    lines = [line.strip() for line in str(text).splitlines() if line.strip()]
+    words = lines[-1] if lines else type(exc).__name__
+    words = words.split("] ", 1)[-1]  # ffmpeg's "[out#0/mp4 @ 0x...] " prefix
+    return f"the encoder (ffmpeg) failed ({inputs.printable(words, 100)})"
 
 
 def write_run_video(log, path, exaggeration: float = 1.0,
@@ -149,7 +175,7 @@ def write_run_video(log, path, exaggeration: float = 1.0,
     :func:`write_video`); ``progress("render", t_s, total_s)`` once per simulated second.
     Returns the number of frames."""
     run_log_schema.check(log, "the run to render", required=run_log_schema.REPLAY_KEYS)
-    total = float(np.asarray(log["t"])[-1])
+    total = check_span(log)
 
     def frames():
         for time_s, frame in iter_frames(log, exaggeration):

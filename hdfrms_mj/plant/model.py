@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.params import Preset, check_payload, check_segments
 from hdfrms_mj.plant.assets import asset_text
 from hdfrms_mj.plant.beam import structural_damping_time
@@ -348,7 +349,11 @@ def build(
 ) -> ArmModel:
     """Compile the arm (see :func:`build_xml`)."""
     xml = build_xml(preset, segments, payload_kg, end_stops, valves)
-    model = mujoco.MjModel.from_xml_string(xml)
+    try:
+        model = mujoco.MjModel.from_xml_string(xml)
+    except ValueError as exc:  # a backstop: presets refuse absurd sizes before this
+        raise HdfrmsError(f"preset {preset.name} with {segments} segments does not compile "
+                          f"in MuJoCo ({' '.join(str(exc).split())[:160]})") from None
     return ArmModel(preset=preset, segments=segments, xml=xml, model=model)
 
 

@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 from numba import njit
 
+from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.plant import compiled
 from hdfrms_mj.plant.actuators import ActuatorSet, Fluid
 from hdfrms_mj.plant.state import userdata_size
@@ -117,7 +118,11 @@ def rig_xml(spec: RigSpec, dt: float) -> str:
 
 def _rig(spec: RigSpec, dt: float, p_cap0: float | None):
     """(model, data, plant step) of the rig at rest at its initial angle."""
-    model = mujoco.MjModel.from_xml_string(rig_xml(spec, dt))
+    try:
+        model = mujoco.MjModel.from_xml_string(rig_xml(spec, dt))
+    except ValueError as exc:  # a backstop: rig files refuse absurd sizes before this
+        raise HdfrmsError(f"rig file {spec.source} does not compile in MuJoCo "
+                          f"({' '.join(str(exc).split())[:160]})") from None
     data = mujoco.MjData(model)
     data.qpos[0] = spec.boom["angle0_rad"]
     mujoco.mj_forward(model, data)

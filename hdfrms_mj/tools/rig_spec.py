@@ -15,12 +15,12 @@ y^2 = a^2 + b^2 + 2 a b cos(theta + phi) with phi = pi - alpha (:func:`rig_geome
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from hdfrms_mj import inputs
 from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.plant.geometry import cylinder_length, moment_arm
 
@@ -41,6 +41,53 @@ _OPTIONAL = {
                  "friction_smoothing_m_s": "pos", "end_stops": "bool"},
     "valve": {"relief_pa": "pos", "cavitation_pa": "nonneg"},
 }
+
+# Physically sensible sizes (SI): (smallest positive value, largest value). A value outside is
+# refused with its size and the bound before MuJoCo compiles the rig (it refuses a near-zero
+# mass or length); zero stays allowed where the rule allows it (an effect switched off).
+SIZES = {  # key: (smallest, largest, unit)
+    "length_m": (0.1, 100.0, "m"), "mass_kg": (0.01, 1e6, "kg"),
+    "tip_mass_kg": (0.0, 1e6, "kg"), "angle0_rad": (-100.0, 100.0, "rad"),
+    "base_point_m": (-1e3, 1e3, "m"), "boom_point_m": (1e-3, 1e3, "m"),
+    "cap_area_m2": (1e-8, 100.0, "m^2"), "rod_area_m2": (1e-8, 100.0, "m^2"),
+    "length_min_m": (1e-3, 1e3, "m"), "length_max_m": (1e-3, 1e3, "m"),
+    "dead_volume_cap_m3": (1e-9, 10.0, "m^3"), "dead_volume_rod_m3": (1e-9, 10.0, "m^3"),
+    "bulk_modulus_pa": (1e6, 1e11, "Pa"),
+    "viscous_damping_ns_m": (0.0, 1e9, "N s/m"),
+    "rod_pressure0_pa": (0.0, 1e10, "Pa"),
+    "flow_coefficient": (1e-15, 1.0, "m^3/(s Pa^0.5)"),
+    "supply_pa": (1e4, 1e9, "Pa"), "tank_pa": (0.0, 1e10, "Pa"),
+    "laminar_pa": (0.0, 1e8, "Pa"), "duration_s": (1e-6, 3600.0, "s"),
+    "dt_s": (1e-9, 1.0, "s"), "gravity_m_s2": (0.0, 1e3, "m/s^2"),
+    "leakage_m3_pa_s": (0.0, 1e-6, "m^3/(Pa s)"),
+    "coulomb_friction_n": (0.0, 1e9, "N"),
+    "stribeck_friction_n": (0.0, 1e9, "N"),
+    "stribeck_velocity_m_s": (1e-6, 100.0, "m/s"),
+    "friction_smoothing_m_s": (1e-6, 100.0, "m/s"),
+    "relief_pa": (1e4, 1e10, "Pa"), "cavitation_pa": (0.0, 1e10, "Pa"),
+}
+
+
+def _number(where: str, key: str, value) -> float:
+    """A finite real number, as a float."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise HdfrmsError(f"{where} {key} = {inputs.safe_repr(value)} must be a number")
+    if isinstance(value, int) and abs(value) > 2**63:
+        raise HdfrmsError(f"{where} {key} = {inputs.safe_repr(value)} is out of range")
+    value = float(value)
+    if not math.isfinite(value):
+        raise HdfrmsError(f"{where} {key} = {value!r} must be a finite number")
+    return value
+
+
+def _size(where: str, key: str, value: float) -> float:
+    """``value`` unless physically absurd (:data:`SIZES`: the size, the bound, the unit)."""
+    lo, hi, unit = SIZES.get(key, (-math.inf, math.inf, ""))
+    if value > hi or (value < lo and (value != 0 or lo < 0)):
+        bound = f"at most {hi:g}" if value > hi else f"at least {lo:g}"
+        raise HdfrmsError(f"{where} {key} = {value:g} {unit} is physically absurd: {bound} "
+                          f"{unit} is accepted")
+    return value
 
 
 @dataclass(frozen=True)
@@ -68,22 +115,19 @@ def _check(where: str, key: str, value, rule: str):
             raise HdfrmsError(f"{where} {key} = {value!r} must be true or false")
         return value
     if rule == "point":
-        if (not isinstance(value, list) or len(value) != 2
-                or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-                or not all(math.isfinite(v) for v in value)):
-            raise HdfrmsError(f"{where} {key} = {value!r} must be [x, z] with finite numbers")
-        return [float(v) for v in value]
+        if not isinstance(value, list) or len(value) != 2:
+            raise HdfrmsError(f"{where} {key} = {inputs.safe_repr(value)} must be [x, z] with "
+                              "finite numbers")
+        return [_size(where, key, _number(where, key, v)) for v in value]
     if rule == "schedule":
         if not isinstance(value, list) or not value:
             raise HdfrmsError(f"{where} {key} must be a non-empty list of [t, xv] pairs")
         out, last = [], -math.inf
         for item in value:
-            if (not isinstance(item, list) or len(item) != 2
-                    or not all(isinstance(v, int | float) and not isinstance(v, bool)
-                               for v in item) or not all(math.isfinite(v) for v in item)):
-                raise HdfrmsError(f"{where} {key} entry {item!r} must be [t, xv] with finite "
-                                  "numbers")
-            t, xv = float(item[0]), float(item[1])
+            if not isinstance(item, list) or len(item) != 2:
+                raise HdfrmsError(f"{where} {key} entry {inputs.safe_repr(item)} must be "
+                                  "[t, xv] with finite numbers")
+            t, xv = (_number(where, f"{key} entry", v) for v in item)
             if t <= last:
                 raise HdfrmsError(f"{where} {key} times must increase strictly "
                                   f"({t:g} after {last:g})")
@@ -94,27 +138,21 @@ def _check(where: str, key: str, value, rule: str):
         if out[0][0] != 0.0:
             raise HdfrmsError(f"{where} {key} must start at t = 0")
         return out
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise HdfrmsError(f"{where} {key} = {value!r} must be a number")
-    value = float(value)
-    if not math.isfinite(value):
-        raise HdfrmsError(f"{where} {key} = {value!r} must be a finite number")
+    value = _number(where, key, value)
     if rule == "pos" and value <= 0:
         raise HdfrmsError(f"{where} {key} = {value!r} must be positive")
     if rule == "nonneg" and value < 0:
         raise HdfrmsError(f"{where} {key} = {value!r} must be zero or positive")
-    return value
+    return _size(where, key, value)
 
 
 def load_rig(path: str | Path) -> RigSpec:
     """Read and validate a rig TOML file; one-line HdfrmsError on any problem."""
     path = Path(path)
     if not path.is_file():
-        raise HdfrmsError(f"rig file {path} does not exist")
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise HdfrmsError(f"rig file {path}: not valid TOML ({exc})") from None
+        raise HdfrmsError(f"rig file {inputs.printable(str(path))} does not exist")
+    raw = inputs.parse_toml(inputs.read_text(path, "rig file"),
+                            f"rig file {inputs.printable(str(path))}")
     for table in raw:
         if table not in _REQUIRED:
             raise HdfrmsError(f"rig file {path}: unknown table [{table}] "
