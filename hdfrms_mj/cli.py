@@ -290,6 +290,7 @@ class _Parser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are one line on stderr and exit status 2."""
 
     def error(self, message):
+        message = inputs.choice_hint(message)  # "; did you mean ...?"
         print(f"hdfrms: error: {inputs.printable(message, 600)}", file=sys.stderr)
         raise SystemExit(2)
 

@@ -170,3 +170,24 @@ def parse_toml(text: str, source: str) -> dict:
     except (RecursionError, MemoryError, ValueError):
         raise HdfrmsError(f"{source}: not valid TOML (nested too deep or a number too "
                           "large)") from None
+
+
+def did_you_mean(word, known) -> str:
+    """``"; did you mean 'x'?"`` with the entry of ``known`` closest to ``word`` (difflib's
+    ratio at least 0.6), or ``""`` when none is close: appended to an "unknown name" line."""
+    import difflib
+
+    close = difflib.get_close_matches(str(word), [str(k) for k in known], n=1, cutoff=0.6)
+    return f"; did you mean '{printable(close[0])}'?" if close else ""
+
+
+def choice_hint(message: str) -> str:
+    """argparse's ``invalid choice: 'x' (choose from 'a', 'b')`` with :func:`did_you_mean`
+    added; any other message unchanged."""
+    import re
+
+    found = re.search(r"invalid choice: '(.*)' \(choose from (.*)\)$", message)
+    if not found:
+        return message
+    known = re.findall(r"'([^']*)'", found.group(2))
+    return message + did_you_mean(found.group(1), known)

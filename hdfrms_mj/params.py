@@ -261,8 +261,8 @@ def _build_table(source: str, table: str, cls, raw) -> object:
     known = {f.name: f for f in fields(cls)}
     for key in raw:
         if key not in known:
-            raise HdfrmsError(f"{where} unknown key '{inputs.printable(key)}' "
-                              f"(known: {', '.join(known)})")
+            raise HdfrmsError(f"{where} unknown key '{inputs.printable(key)}'"
+                              f"{inputs.did_you_mean(key, known)} (known: {', '.join(known)})")
     values = {}
     for name, f in known.items():
         if name not in raw:
@@ -342,6 +342,7 @@ def _read(name_or_path: str) -> tuple[str, str]:
         raise HdfrmsError(
             f"preset '{shown}' is neither a shipped preset "
             f"({', '.join(shipped_presets())}) nor an existing file"
+            + inputs.did_you_mean(name_or_path, shipped_presets())
         )
     return inputs.read_text(path, "preset"), shown
 

@@ -81,7 +81,8 @@ def _number(where, key, value, positive=False, integer=False):
 
 def _validate(s: Scenario, where: str) -> None:
     if s.controller not in CONTROLLERS:
-        raise HdfrmsError(f"{where}: unknown controller '{inputs.printable(s.controller)}' "
+        raise HdfrmsError(f"{where}: unknown controller '{inputs.printable(s.controller)}'"
+                          f"{inputs.did_you_mean(s.controller, CONTROLLERS)} "
                           f"(known: {', '.join(CONTROLLERS)})")
     if s.comparator and s.comparator not in CONTROLLERS:
         raise HdfrmsError(f"{where}: unknown comparator '{inputs.printable(s.comparator)}'")
@@ -106,7 +107,8 @@ def load_scenario(name_or_path: str) -> Scenario:
     else:
         path = Path(name_or_path)
         if not name_or_path or len(name_or_path) > 4096 or not os.path.lexists(path):
-            raise HdfrmsError(f"unknown scenario '{inputs.printable(name_or_path)}' (shipped: "
+            raise HdfrmsError(f"unknown scenario '{inputs.printable(name_or_path)}'"
+                              f"{inputs.did_you_mean(name_or_path, shipped_scenarios())} (shipped: "
                               f"{', '.join(shipped_scenarios())}; or a path to a TOML file)")
         text = inputs.read_text(path, "scenario")
         source = f"scenario {inputs.printable(str(path))}"

@@ -18,8 +18,10 @@ shimmy's ``DmControlCompatibilityV0(suite.load("track"))`` keeps working.
 
 from __future__ import annotations
 
-from hdfrms_mj.errors import HdfrmsError
-from hdfrms_mj.suite import hydraulic_arm
+import inspect
+
+from hdfrms_mj import inputs
+from hdfrms_mj.suite import checks, hydraulic_arm
 
 DOMAIN = "hydraulic_arm"
 _DOMAINS = {DOMAIN: hydraulic_arm}
@@ -38,9 +40,12 @@ def load(task_name: str, task_kwargs=None, environment_kwargs=None):
     ``task_kwargs`` may hold ``random`` (seed or RandomState), ``time_limit``, ``fidelity``
     ("physical" or "paper") and ``preset``.
     """
-    if task_name not in hydraulic_arm.SUITE:
-        raise HdfrmsError(f"unknown task '{task_name}' (known: {', '.join(TASKS)})")
-    task_kwargs = dict(task_kwargs or {})
+    if not isinstance(task_name, str) or task_name not in hydraulic_arm.SUITE:
+        raise checks.SuiteInputError(
+            f"unknown task {inputs.safe_repr(task_name)}{inputs.did_you_mean(task_name, TASKS)}"
+            f" (known: {', '.join(TASKS)})")
+    known = tuple(inspect.signature(hydraulic_arm.SUITE[task_name]).parameters)
+    task_kwargs = checks.task_kwargs(task_name, task_kwargs, known)
     if environment_kwargs is not None:
         task_kwargs["environment_kwargs"] = environment_kwargs
     return hydraulic_arm.SUITE[task_name](**task_kwargs)

@@ -23,7 +23,7 @@ import numpy as np
 from dm_control.rl import control
 from gymnasium import spaces
 
-from hdfrms_mj.suite import load
+from hdfrms_mj.suite import checks, load
 from hdfrms_mj.suite.batch import task_time_limit
 from hdfrms_mj.trajectory import PAPER_SINUSOID
 
@@ -115,6 +115,7 @@ class HdfrmsEnv(gymnasium.Env):
         return {k: part for k, part in zip(self.keys, parts, strict=True)}
 
     def reset(self, *, seed=None, options=None):  # noqa: ARG002 (Gymnasium's signature)
+        seed = checks.seed(seed)
         super().reset(seed=seed)
         if seed is not None:
             self.dm_env.task.random.seed(seed)
@@ -122,7 +123,7 @@ class HdfrmsEnv(gymnasium.Env):
         return self._convert(time_step.observation), {}
 
     def step(self, action):
-        action = np.asarray(action, np.float64)
+        action = checks.action(action)
         try:
             time_step = self.dm_env.step(action)
         except control.PhysicsError as exc:

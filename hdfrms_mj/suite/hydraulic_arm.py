@@ -49,6 +49,7 @@ from hdfrms_mj.plant.model import ACTUATORS, ArmModel, build
 from hdfrms_mj.plant.payload import PayloadSchedule
 from hdfrms_mj.plant.plant import holding_torques, static_hinge_angles
 from hdfrms_mj.plant.step import PlantStep, equilibrium
+from hdfrms_mj.suite import checks
 from hdfrms_mj.trajectory import paper_trajectory
 
 _DEFAULT_TIME_LIMIT = 10.0
@@ -271,7 +272,7 @@ class _ArmTask(base.Task):
         return specs.BoundedArray((3,), np.float64, -np.ones(3), np.ones(3), name="valves")
 
     def before_step(self, action, physics):
-        physics.set_valve_command(action)
+        physics.set_valve_command(checks.action(action))  # finite, shape (3,)
 
     @staticmethod
     def sensor_observations(physics) -> collections.OrderedDict:

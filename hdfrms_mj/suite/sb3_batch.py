@@ -21,6 +21,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from hdfrms_mj.suite import checks
 from hdfrms_mj.suite.batch import BatchStepper
 from hdfrms_mj.suite.gym import HdfrmsEnv
 
@@ -59,7 +60,7 @@ class BatchVecEnv(VecEnv):
         return features(self.obs, self.track).copy()
 
     def step_async(self, actions) -> None:
-        self.actions[:] = np.asarray(actions, np.float64).reshape(self.num_envs, 3)
+        self.actions[:] = checks.action(actions, (self.num_envs, 3), "actions")
 
     def step_wait(self):
         total = np.zeros(self.num_envs)

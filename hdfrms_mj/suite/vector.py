@@ -21,6 +21,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from hdfrms_mj import inputs
+from hdfrms_mj.suite import checks
 from hdfrms_mj.suite.batch import BatchStepper
 from hdfrms_mj.suite.gym import HdfrmsEnv
 
@@ -191,17 +193,22 @@ class HdfrmsVectorEnv(VectorEnv):
         """Seeds s, s + 1, ... (an int), one per environment (a list), or None."""
         if seed is None:
             seeds = [None] * self.num_envs
-        elif isinstance(seed, int):
-            seeds = [seed + i for i in range(self.num_envs)]
+        elif isinstance(seed, int) and not isinstance(seed, bool):
+            seeds = [checks.seed(seed + i, f"seed {seed} + {i}") for i in range(self.num_envs)]
         else:
-            seeds = list(seed)
+            try:
+                seeds = [checks.seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
+            except TypeError:
+                raise checks.SuiteInputError(f"seed {inputs.safe_repr(seed)} must be an "
+                                             "integer, a list of them or None") from None
         if len(seeds) != self.num_envs:
-            raise ValueError(f"{len(seeds)} seeds for {self.num_envs} environments")
+            raise checks.SuiteInputError(f"{len(seeds)} seeds for {self.num_envs} "
+                                         "environments")
         self._call("reset", seeds)
         return self._arrays["obs"].copy(), {}
 
     def step(self, actions):
-        self._arrays["action"][:] = np.asarray(actions, np.float64).reshape(self.num_envs, 3)
+        self._arrays["action"][:] = checks.action(actions, (self.num_envs, 3), "actions")
         self._call("step")
         a = self._arrays
         return (a["obs"].copy(), a["reward"].copy(), a["terminated"] != 0.0,
