@@ -21,6 +21,9 @@ from mujoco.studio.sim_history import SimHistorySnapshot
 
 # Seconds the sim loop yields per sync: the browser shows at most 60 states a second.
 _YIELD_S = 0.004
+# ... and while no page is connected: a sync 10 times a second (0.2 % of a core against 6.5 %
+# at 250 a second); a page that connects is served within this time.
+IDLE_YIELD_S = 0.1
 # The timeline is described again at least this often (s), for a viewer that (re)connects.
 _REPORT_EVERY_S = 0.25
 
@@ -104,7 +107,10 @@ class SeekEvent(messages.Event):
 class PlaybackSim(plugin.SimPlugin):
     """Sim-side playback of a run log (from :func:`~hdfrms_mj.outputs.run_log.load_run_log`)."""
 
-    def __init__(self, log: dict, playing: bool = True, clock=time.monotonic):
+    def __init__(self, log: dict, playing: bool = True, clock=time.monotonic,
+                 watched=lambda: True):
+        """``watched()``: whether a page is connected (else the loop idles, IDLE_YIELD_S)."""
+        self._watched = watched
         self.model = log["model"]
         self.qpos = np.asarray(log["qpos"], float)
         self.clock = PlaybackClock(log["t"], playing)
@@ -221,5 +227,5 @@ class PlaybackSim(plugin.SimPlugin):
         if now - self._reported_at > _REPORT_EVERY_S:
             self._report()
         self._report_pause()
-        time.sleep(_YIELD_S)
+        time.sleep(_YIELD_S if self._watched() else IDLE_YIELD_S)
         return True

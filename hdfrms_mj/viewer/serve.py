@@ -35,6 +35,10 @@ from hdfrms_mj.viewer.panel import PlotPanel
 from hdfrms_mj.viewer.playback import PlaybackSim
 
 LOOPBACK = "127.0.0.1"
+# A connection that has not finished its HTTP request (or WebSocket handshake) this long
+# after it opened is closed, and an open WebSocket whose peer stops answering pings for
+# this long: half-open connections cannot pile up (Studio sets no timeout).
+IDLE_TIMEOUT_S = 10.0
 # What a request without the token must get before the URL is printed.
 _REFUSED = b"HTTP/1.1 403"
 
@@ -95,7 +99,8 @@ async def _result(value):
 def _guarded(serve, state: dict):
     """websockets' ``serve`` with ``state["guard"]`` before Studio's ``process_request``
     (a refused request gets 403 and never reaches Studio) and after its
-    ``process_response`` (headers hardened; a 101 re-checked)."""
+    ``process_response`` (headers hardened; a 101 re-checked), :data:`IDLE_TIMEOUT_S` on
+    opening handshakes and pings, and ``state["clients"]`` counting the open WebSockets."""
 
     def guarded_serve(handler, *args, process_request=None, process_response=None, **kw):
         guard = state["guard"]
@@ -121,8 +126,17 @@ def _guarded(serve, state: dict):
                          set_cookie=response.status_code != 101)
             return response
 
+        async def counted(connection):  # the open WebSockets: a page is watching
+            state["clients"] = state.get("clients", 0) + 1
+            try:
+                return await handler(connection)
+            finally:
+                state["clients"] -= 1
+
         state["engaged"] = True
-        return serve(handler, *args, process_request=on_request,
+        kw.update(open_timeout=IDLE_TIMEOUT_S, ping_interval=IDLE_TIMEOUT_S,
+                  ping_timeout=IDLE_TIMEOUT_S)
+        return serve(counted, *args, process_request=on_request,
                      process_response=on_response, **kw)
 
     return guarded_serve
@@ -135,7 +149,8 @@ def _studio_hooks(host: str, token: str, state: dict):
     banner. The three module attributes of ``mujoco.studio`` replaced here, and restored on
     exit, are this package's only reach into Studio: ``web_server.bind_public_socket`` and
     ``web_server.serve`` (public names), and ``web_viewer._print_url_banner``, private, which
-    would advertise a URL without the token."""
+    would advertise a URL without the token; ``web_viewer.print`` is added (and removed) to
+    drop Studio's "Model changed" line (:func:`_quiet_print`)."""
     from mujoco.studio import web_viewer
     from mujoco.studio.web import web_server
 
@@ -149,11 +164,22 @@ def _studio_hooks(host: str, token: str, state: dict):
 
     web_server.bind_public_socket, web_server.serve = bind, _guarded(original[1], state)
     web_viewer._print_url_banner = lambda *_: None  # noqa: SLF001 (documented above)
+    web_viewer.print = _quiet_print  # a module global shadowing the builtin, removed on exit
     try:
         yield
     finally:
         (web_server.bind_public_socket, web_server.serve,
          web_viewer._print_url_banner) = original  # noqa: SLF001 (documented above)
+        del web_viewer.print
+
+
+def _quiet_print(*args, **kwargs) -> None:
+    """``print`` for Studio's web viewer without its "Model changed: the browser page reloads
+    automatically." (printed as the run's model loads, with no page open: this viewer
+    plays one model, so no page ever reloads for a change)."""
+    if args and str(args[0]).startswith("Model changed:"):
+        return
+    print(*args, **kwargs)
 
 
 def _status_line(address: str, port: int, host_header: str) -> bytes | None:
@@ -214,7 +240,8 @@ def serve(log: dict, path: str, host: str = LOOPBACK, port: int = 0,
     config = viewer_protocol.ViewerConfig(title=f"hdfrms view: {title}", http_port=port,
                                           open_browser=False)
     plugins = [studio_app.App(studio_app.Config(show_inspector=False)),
-               PlaybackSim(log, playing=playing), PlotPanel(log, title=title), _Ready(ready)]
+               PlaybackSim(log, playing=playing, watched=lambda: state.get("clients", 0) > 0),
+               PlotPanel(log, title=title), _Ready(ready)]
     announcer = threading.Thread(target=_announce, daemon=True,
                                  args=(state, host, path, open_browser, ready))
     announcer.start()
