@@ -69,6 +69,7 @@ def table4_text(table: dict) -> str:
     lines.append("definitions: RMSE = sqrt(mean e^2) rad, ISE = int e^2 dt rad^2 s, IAE = "
                  "int |e| dt rad s (H11)")
     lines.append(f"\n{'':7}" + "".join(f"{f'joint {j + 1}':>29}" for j in range(3)))
+    lines.append(f"{'':7}" + f"{'whole|from 3 s (paper)':>29}" * 3)  # what each cell holds
     for k, case in enumerate(cases):
         lines.append(f"{case}:")
         for key in TABLE4_ROWS:
