@@ -81,7 +81,11 @@ def task_kwargs(task: str, kwargs, known) -> dict:
                                   "must be a positive number of seconds (inf: no limit)")
     if "fidelity" in out and out["fidelity"] not in FIDELITIES:
         raise SuiteInputError(f"task_kwargs['fidelity'] = {inputs.safe_repr(out['fidelity'])}"
-                              f" must be one of {', '.join(FIDELITIES)}")
+                              " must be physical or paper"
+                              + inputs.did_you_mean(out["fidelity"], FIDELITIES))
     if "preset" in out:
-        inputs.name(out["preset"], "task_kwargs['preset']")
+        try:
+            inputs.name(out["preset"], "task_kwargs['preset']")
+        except HdfrmsError as exc:
+            raise SuiteInputError(str(exc)) from None
     return out
