@@ -222,7 +222,7 @@ def test_the_server_is_not_announced_when_the_guard_is_not_in_place(run_log, tmp
     do), the self-check before the URL is printed finds a 200 and the command ends in one
     line, exit 2, and never prints a URL."""
     code = ("import sys; from hdfrms_mj.viewer import serve as s; "
-            "s._guarded = lambda serve, state: serve; "  # the guard never goes in
+            "s.guarded = lambda serve, state: serve; "  # the guard never goes in
             "from hdfrms_mj.cli import main; sys.exit(main(sys.argv[1:]))")
     done = subprocess.run([sys.executable, "-c", code, "view", str(run_log), "--no-browser",
                            "--paused"], capture_output=True, text=True, timeout=120,

@@ -96,7 +96,7 @@ async def _result(value):
     return await value if inspect.isawaitable(value) else value
 
 
-def _guarded(serve, state: dict):
+def guarded(serve, state: dict):
     """websockets' ``serve`` with ``state["guard"]`` before Studio's ``process_request``
     (a refused request gets 403 and never reaches Studio) and after its
     ``process_response`` (headers hardened; a 101 re-checked), :data:`IDLE_TIMEOUT_S` on
@@ -145,7 +145,7 @@ def _guarded(serve, state: dict):
 @contextlib.contextmanager
 def _studio_hooks(host: str, token: str, state: dict):
     """While inside, Studio's web viewer (mujoco 4.0) binds ``host`` (its socket goes to
-    ``state["sock"]``), serves through :func:`_guarded` (``state["guard"]``) and prints no
+    ``state["sock"]``), serves through :func:`guarded` (``state["guard"]``) and prints no
     banner. The three module attributes of ``mujoco.studio`` replaced here, and restored on
     exit, are this package's only reach into Studio: ``web_server.bind_public_socket`` and
     ``web_server.serve`` (public names), and ``web_viewer._print_url_banner``, private, which
@@ -162,7 +162,7 @@ def _studio_hooks(host: str, token: str, state: dict):
         state["sock"], state["guard"] = sock, Guard(host, sock.getsockname()[1], token)
         return sock
 
-    web_server.bind_public_socket, web_server.serve = bind, _guarded(original[1], state)
+    web_server.bind_public_socket, web_server.serve = bind, guarded(original[1], state)
     web_viewer._print_url_banner = lambda *_: None  # noqa: SLF001 (documented above)
     web_viewer.print = _quiet_print  # a module global shadowing the builtin, removed on exit
     try:
