@@ -8,6 +8,7 @@ silent reshape of a (3, N) array)."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -44,6 +45,16 @@ def _refused(call, *words) -> str:
 ])
 def test_bad_task_kwargs_are_refused(kwargs, words):
     _refused(lambda: suite.load("track", task_kwargs=kwargs), *words)
+
+
+def test_a_bad_preset_is_a_value_error_too(tmp_path):
+    _refused(lambda: suite.load("track", task_kwargs={"preset": "feasable"}),
+             "did you mean 'feasible'?")
+    text = (Path(__file__).resolve().parents[1] / "hdfrms_mj" / "presets" / "feasible.toml")
+    bad = tmp_path / "tiny.toml"
+    bad.write_text(text.read_text().replace("link3_length_m = 6.0", "link3_length_m = 1e-9"))
+    _refused(lambda: suite.load("reach", task_kwargs={"preset": str(bad)}),
+             "link3_length_m = 1e-09 m is physically absurd")
 
 
 def test_an_unknown_task_says_which_it_may_be():

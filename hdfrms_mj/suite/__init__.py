@@ -21,6 +21,7 @@ from __future__ import annotations
 import inspect
 
 from hdfrms_mj import inputs
+from hdfrms_mj.errors import DivergenceError, HdfrmsError
 from hdfrms_mj.suite import checks, hydraulic_arm
 
 DOMAIN = "hydraulic_arm"
@@ -38,7 +39,8 @@ def load(task_name: str, task_kwargs=None, environment_kwargs=None):
     """A task of the hydraulic_arm domain as a dm_control ``Environment``.
 
     ``task_kwargs`` may hold ``random`` (seed or RandomState), ``time_limit``, ``fidelity``
-    ("physical" or "paper") and ``preset``.
+    ("physical" or "paper") and ``preset``; a bad one (or a bad preset) raises
+    :class:`~hdfrms_mj.suite.checks.SuiteInputError`, a ValueError.
     """
     if not isinstance(task_name, str) or task_name not in hydraulic_arm.SUITE:
         raise checks.SuiteInputError(
@@ -48,7 +50,12 @@ def load(task_name: str, task_kwargs=None, environment_kwargs=None):
     task_kwargs = checks.task_kwargs(task_name, task_kwargs, known)
     if environment_kwargs is not None:
         task_kwargs["environment_kwargs"] = environment_kwargs
-    return hydraulic_arm.SUITE[task_name](**task_kwargs)
+    try:
+        return hydraulic_arm.SUITE[task_name](**task_kwargs)
+    except HdfrmsError as exc:  # a preset's file or values: the caller's argument
+        if isinstance(exc, ValueError | DivergenceError):
+            raise
+        raise checks.SuiteInputError(str(exc)) from None
 
 
 def register_envs() -> bool:
