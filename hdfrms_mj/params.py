@@ -8,6 +8,10 @@ line that names the file, the key and the rule, e.g.::
 
     preset my.toml: [mechanism] link3_length_m = -6.0 must be positive (m)
 
+Physically absurd sizes are refused the same way, with the size and the bound (:data:`SIZES`,
+by key or unit; a link's mass rho L at least :data:`MIN_LINK_MASS_KG`), before MuJoCo or the
+compiled loop sees them (where MuJoCo still refuses a model, its error is one line too).
+
 Shipped presets (``hdfrms_mj/presets/*.toml``) are addressed by name (``paper``,
 ``feasible``); anything else is read as a path, so a user's copy works wherever a name does.
 
