@@ -24,6 +24,7 @@ from hdfrms_mj import inputs
 from hdfrms_mj.errors import DivergenceError, HdfrmsError
 from hdfrms_mj.suite import checks, hydraulic_arm
 
+SuiteInputError = checks.SuiteInputError  # a bad seed, task argument or action
 DOMAIN = "hydraulic_arm"
 _DOMAINS = {DOMAIN: hydraulic_arm}
 ALL_TASKS = tuple((DOMAIN, name) for name in hydraulic_arm.SUITE)
