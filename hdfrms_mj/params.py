@@ -173,16 +173,16 @@ class Preset:
             else:
                 out[key] = value
         raw = {"name": self.name}
-        for table in _TABLES:
+        for table in TABLES:
             obj = out.get(table, getattr(self, table))
             if not dataclasses.is_dataclass(obj):
-                raise HdfrmsError(f"Preset.replace: [{table}] must be a {_TABLES[table].__name__}")
+                raise HdfrmsError(f"Preset.replace: [{table}] must be a {TABLES[table].__name__}")
             raw[table] = {f.name: getattr(obj, f.name) for f in fields(obj)}
         raw["name"] = out.get("name", self.name)
         return preset_from_dict(raw, f"{inputs.printable(self.name)} (replaced)")
 
 
-_TABLES = {
+TABLES = {
     "mechanism": Mechanism,
     "fluid": Fluid,
     "motor": Motor,
@@ -308,13 +308,13 @@ def _cross_checks(source: str, p: Preset) -> None:
 def preset_from_dict(raw: dict, source: str = "<dict>") -> Preset:
     """Validate a parsed TOML document and build a :class:`Preset`."""
     for table in raw:
-        if table not in _TABLES and table != "name":
+        if table not in TABLES and table != "name":
             raise HdfrmsError(
                 f"preset {source}: unknown table [{inputs.printable(table)}] "
-                f"(known: {', '.join(_TABLES)})"
+                f"(known: {', '.join(TABLES)})"
             )
     tables = {}
-    for table, cls in _TABLES.items():
+    for table, cls in TABLES.items():
         if table not in raw:
             raise HdfrmsError(f"preset {source}: missing table [{table}]")
         tables[table] = _build_table(source, table, cls, raw[table])
@@ -365,50 +365,3 @@ def check_payload(payload_kg: float, what: str = "payload") -> float:
 def check_segments(segments: int, what: str = "segments") -> int:
     """A number of link-3 segments: an integer, 1 <= N <= inputs.MAX_SEGMENTS (200)."""
     return inputs.segments(segments, what)
-
-
-ACTUATOR_TABLES = ("motor", "cylinder2", "cylinder3")
-
-
-def error_paths(preset: Preset, pattern: str) -> list[str]:
-    """The numeric parameters (``table.key``) a plant error's path names: ``table.key``, or
-    ``*.key`` (that key of every actuator: motor, cylinder2, cylinder3), the key an
-    ``fnmatch`` pattern (``*.*friction*``); at least one, else HdfrmsError."""
-    from fnmatch import fnmatchcase
-
-    table, _, key = pattern.partition(".")
-    tables = ACTUATOR_TABLES if table == "*" else (table,)
-    if not key or (table != "*" and table not in _TABLES):
-        raise HdfrmsError(f"plant error '{inputs.printable(pattern)}' must be table.key "
-                          f"(tables: {', '.join(_TABLES)}, or * for every actuator)")
-    out = [f"{t}.{f.name}" for t in tables for f in fields(getattr(preset, t))
-           if f.metadata["rule"] != BOOL and fnmatchcase(f.name, key)]
-    if not out:
-        raise HdfrmsError(f"plant error '{inputs.printable(pattern)}' names no numeric "
-                          f"parameter of the preset")
-    return out
-
-
-def apply_errors(preset: Preset, errors) -> Preset:
-    """The plant's preset: ``preset`` with each parameter a plant error names multiplied by
-    its factor (``errors``: (path, factor) pairs, see :func:`error_paths`), checked like a
-    preset file; ``preset`` itself (the same object) where there are none. A parameter
-    named twice is refused."""
-    if not errors:
-        return preset
-    factors: dict[str, float] = {}
-    for pattern, factor in errors:
-        for path in error_paths(preset, pattern):
-            if path in factors:
-                raise HdfrmsError(f"plant error '{inputs.printable(pattern)}' names {path} "
-                                  "a second time")
-            factors[path] = float(factor)
-    raw = {"name": preset.name}
-    for table in _TABLES:
-        raw[table] = {f.name: getattr(getattr(preset, table), f.name)
-                      for f in fields(getattr(preset, table))}
-    for path, factor in factors.items():
-        table, key = path.split(".")
-        raw[table][key] = raw[table][key] * factor
-    shown = ", ".join(f"{p} x{f:g}" for p, f in errors)
-    return preset_from_dict(raw, f"{inputs.printable(preset.name)} with plant errors {shown}")

@@ -13,7 +13,8 @@ import pytest
 
 from hdfrms_mj import api
 from hdfrms_mj.errors import HdfrmsError
-from hdfrms_mj.params import apply_errors, error_paths, load_preset
+from hdfrms_mj.params import load_preset
+from hdfrms_mj.plant_errors import apply_errors, error_paths
 from hdfrms_mj.runs import spec
 
 NOMINAL = resources.files("hdfrms_mj.scenarios").joinpath("nominal-0kg.toml").read_text()

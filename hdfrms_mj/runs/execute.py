@@ -6,7 +6,8 @@ from dataclasses import asdict, fields
 
 import numpy as np
 
-from hdfrms_mj.params import apply_errors, load_preset
+from hdfrms_mj.params import load_preset
+from hdfrms_mj.plant_errors import apply_errors
 from hdfrms_mj.references.metrics import move_metrics
 from hdfrms_mj.runs import spec
 from hdfrms_mj.runs.closed_loop import ClosedLoop, RunConfig, Uncertainty, make_controller
@@ -106,7 +107,7 @@ def describe_spec(s, designer_payload_kg: float, designer=None, plant=None) -> d
     control = {f.name: getattr(cfg, f.name) for f in fields(spec.Control)}
     changed = {}
     if plant is not None and designer is not None and s.plant_errors:
-        from hdfrms_mj.params import error_paths
+        from hdfrms_mj.plant_errors import error_paths
 
         for pattern, _ in s.plant_errors:
             for path in error_paths(plant, pattern):

@@ -21,7 +21,7 @@ The groups (frozen, slotted dataclasses; each field's ``metadata``: ``kind``, ``
 - :class:`Outputs`: what a study writes and compares beside the run (``api.study``);
 - plant errors: multiplicative factors on the plant's preset parameters by TOML path
   (``cylinder2.discharge_coefficient``; ``*.KEY``: that key of every actuator, with
-  ``fnmatch`` patterns in the key, ``*.*friction*``), :func:`hdfrms_mj.params.apply_errors`.
+  ``fnmatch`` patterns in the key, ``*.*friction*``), :func:`hdfrms_mj.plant_errors.apply_errors`.
 
 Flat names (keyword arguments, ``--set``, sweep axes): a Control or Learning field by its
 name, a Probe field as ``probe_<field>``, a Designer field as ``designer_<field>``, a plant
@@ -328,7 +328,7 @@ def split_options(options: dict) -> tuple[dict, dict, dict]:
 
 def check_errors(value) -> dict:
     """Plant errors {path: factor}: paths as text, factors numbers in [0, 1000] (the path
-    and the factor's effect are checked against the preset, params.apply_errors)."""
+    and the factor's effect are checked against the preset, plant_errors.apply_errors)."""
     if not isinstance(value, dict):
         raise HdfrmsError(f"{ERRORS} must be a table of preset paths to factors")
     out = {}

@@ -13,7 +13,8 @@ import tomllib
 from dataclasses import dataclass
 from functools import lru_cache
 
-from hdfrms_mj.params import apply_errors, load_preset, preset_from_dict, shipped_presets
+from hdfrms_mj.params import load_preset, preset_from_dict, shipped_presets
+from hdfrms_mj.plant_errors import apply_errors
 from hdfrms_mj.runs.scenarios import Scenario, load_scenario
 from hdfrms_mj.sweep import presets
 from hdfrms_mj.sweep.axes import is_preset_path
