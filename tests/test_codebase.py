@@ -62,12 +62,13 @@ def _in(package: str, name: str) -> bool:
     return name == package or name.startswith(package + ".")
 
 
-# The layers, bottom up: the base modules (errors, inputs, params, trajectory), plant < design
-# < controllers < references < runs < sweep < api < cli; beside them the outputs and the
-# viewer (which read logs through the run-log schema and write files), the dm_control suite
-# (beside runs, on the controllers and the plant) and the tools (on runs and the suite).
+# The layers, bottom up: the base modules (errors, inputs, params, plant_errors, trajectory),
+# plant < design < controllers < references < runs < sweep < api < cli (with run_options, its
+# parser of the run specification's options); beside them the outputs and the viewer (which
+# read logs through the run-log schema and write files), the dm_control suite (beside runs,
+# on the controllers and the plant) and the tools (on runs and the suite).
 _CLI = ("hdfrms_mj.cli", "hdfrms_mj.arguments", "hdfrms_mj.baselines_cli",
-        "hdfrms_mj.learning_cli", "hdfrms_mj.sweep_cli")
+        "hdfrms_mj.learning_cli", "hdfrms_mj.sweep_cli", "hdfrms_mj.run_options")
 _SWEEP, _TOOLS, _VIEWER, _SUITE, _OUTPUTS = (
     "hdfrms_mj.sweep", "hdfrms_mj.tools", "hdfrms_mj.viewer", "hdfrms_mj.suite",
     "hdfrms_mj.outputs")
@@ -76,14 +77,15 @@ _ABOVE_RUNS = (_SWEEP, *_API, *_CLI, _TOOLS, _VIEWER, _SUITE)
 _REFERENCES = "hdfrms_mj.references"
 _SIMULATION = ("controllers", "hdfrms_mj.design", "hdfrms_mj.plant", _REFERENCES,
                "hdfrms_mj.runs")
-_BASE = ("hdfrms_mj.inputs", "hdfrms_mj.params", "hdfrms_mj.trajectory",
-         "hdfrms_mj.mujoco_warnings")
+_BASE = ("hdfrms_mj.inputs", "hdfrms_mj.params", "hdfrms_mj.plant_errors",
+         "hdfrms_mj.trajectory", "hdfrms_mj.mujoco_warnings")
 _ALL = (*_SIMULATION, *_ABOVE_RUNS, _OUTPUTS)
 FORBIDDEN = {
     # importer (a package or module): packages it must not import
     "hdfrms_mj.errors": (*_ALL, *_BASE),  # imported by everything: imports nothing of ours
     "hdfrms_mj.inputs": _ALL,
     "hdfrms_mj.params": _ALL,
+    "hdfrms_mj.plant_errors": _ALL,
     "hdfrms_mj.trajectory": _ALL,
     "hdfrms_mj.mujoco_warnings": _ALL,
     "hdfrms_mj.plant": ("controllers", "hdfrms_mj.design", _REFERENCES, "hdfrms_mj.runs",

@@ -3,7 +3,6 @@ item 4): time_s, step, where, the state at that step and the log of the rows tha
 by every raiser (the plant step, the AMM plant, the closed loop, the sweep's cases), and the
 sweep's row takes them from the fields, not from the message."""
 
-import dataclasses
 import pickle
 
 import numpy as np
@@ -13,17 +12,15 @@ from hdfrms_mj.errors import DivergenceError
 from hdfrms_mj.params import load_preset
 from hdfrms_mj.plant.payload import PayloadSchedule
 from hdfrms_mj.runs.closed_loop import ClosedLoop, RunConfig, Uncertainty, make_controller
-from hdfrms_mj.runs.scenarios import load_scenario
 
-# beta_e = 1e12 Pa (paper: 7e8) puts the oil column's pole far beyond what the 0.1 ms step
-# resolves: the load pressure leaves its range within a few ms
-STIFF = {"fluid__bulk_modulus_pa": 1e12}
+# the paper's uncertainties at 1000 times their size (the largest scale a scenario takes): the
+# valve-current offset drives a load pressure out of any physical range within 0.05 s
+SCALE = 1000.0
 
 
 def _diverge(fused: bool) -> tuple[DivergenceError, ClosedLoop]:
-    preset = load_preset("paper").replace(**STIFF)
-    cfg = RunConfig(preset, "paper", 10, PayloadSchedule.constant(300.0), duration_s=0.1,
-                    uncertainty=Uncertainty(), fused=fused)
+    cfg = RunConfig(load_preset("paper"), "paper", 10, PayloadSchedule.constant(300.0),
+                    duration_s=0.1, uncertainty=Uncertainty(scale=SCALE), fused=fused)
     loop = ClosedLoop(cfg, make_controller("composite", cfg))
     with pytest.raises(DivergenceError) as info:
         loop.run()
@@ -65,17 +62,15 @@ def test_the_fields_survive_pickling(diverged):
 
 
 def test_the_sweeps_row_reads_the_fields():
-    from hdfrms_mj.runs.results import run_once
-    from hdfrms_mj.sweep.presets import variant_toml, write_variant
+    from hdfrms_mj.runs.results import configure, run_once
     from hdfrms_mj.sweep.runner import run_one
     from hdfrms_mj.sweep.scenario import RunSpec
 
-    s = load_scenario("uncertain-300kg").with_overrides(duration_s=0.1)
-    toml = variant_toml("paper", {"fluid.bulk_modulus_pa": 1e12})
-    row = run_one(RunSpec(run_id=0, values={}, repeat=0, scenario=s, options={},
-                          preset_label="paper stiff", preset_toml=toml))
+    s = configure("uncertain-300kg", duration_s=0.1, uncertainty_scale=SCALE)
+    row = run_one(RunSpec(run_id=0, values={}, repeat=0, scenario=s, preset_label="paper",
+                          preset_toml=""))
     with pytest.raises(DivergenceError) as info:
-        run_once(dataclasses.replace(s, preset=write_variant(toml)))
+        run_once(s)
     exc = info.value
     assert row["status"] == "diverged" and row["metrics"] is None
     assert row["message"] == str(exc)

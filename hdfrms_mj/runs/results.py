@@ -72,17 +72,16 @@ def run_file_names(video: bool = False, comparison_files=()) -> list[str]:
 
 @dataclass
 class RunResult:
-    """One run: ``scenario`` (with its overrides), ``log`` (schema key -> array, plus
-    ``steps``, ``wall_time_s``, ``model_xml``), ``metrics`` (the keys of ``metrics.json``),
-    how it ran (``plant``, ``fused``, ``controller_options``), the ``comparisons`` made beside
-    it and the ``files`` its last :meth:`save` wrote."""
+    """One run: ``scenario`` (the run specification, every option applied), ``log`` (schema
+    key -> array, plus ``steps``, ``wall_time_s``, ``model_xml``), ``metrics`` (the keys of
+    ``metrics.json``), how it ran (``plant``, ``fused``), the ``comparisons`` made beside it
+    and the ``files`` its last :meth:`save` wrote."""
 
     scenario: Scenario
     log: dict
     metrics: dict
     plant: str = "mujoco"
     fused: bool = True
-    controller_options: dict = field(default_factory=dict)
     comparisons: list[Comparison] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
 
@@ -115,7 +114,8 @@ class RunResult:
 
                 write_run_video(self.log, out / "video.mp4", exaggeration, progress)
                 written.append(out / "video.mp4")
-            save_run_log(out / "log.npz", self.log, self.scenario.name)
+            save_run_log(out / "log.npz", self.log, self.scenario.name,
+                         self.metrics.get("spec"))
             written += write_run_plots(self.log, out, f"{self.scenario.name} "
                                                       f"({self.metrics['controller']})")
             write_json(out / "metrics.json", metrics)
@@ -156,21 +156,17 @@ class Table4:
         return write_json(path, self.as_dict())
 
 
-def configure(spec: str | os.PathLike | Scenario, *, controller: str | None = None,
-              fidelity: str | None = None, preset: str | None = None,
-              payload_kg: float | None = None, segments: int | None = None,
-              duration_s: float | None = None, seed: int | None = None) -> Scenario:
-    """A scenario (a shipped name, a scenario TOML path or a Scenario) with overrides (None
-    keeps the scenario's value), checked before anything runs: its preset loads, its
-    reference is one the arm can follow, and pid runs only on a preset it is tuned for
-    (:func:`hdfrms_mj.api.configure`)."""
-    from hdfrms_mj.params import load_preset
+def configure(spec: str | os.PathLike | Scenario, **options) -> Scenario:
+    """A scenario (a shipped name, a scenario TOML path or a Scenario) with the options of
+    the run specification applied (None keeps the scenario's value), checked before anything
+    runs: its plant's and designer's presets load, its reference is one the arm can follow,
+    and pid runs only on a preset it is tuned for (:func:`hdfrms_mj.api.configure`)."""
+    from hdfrms_mj.runs.execute import designer_preset, plant_preset
 
     base = spec if isinstance(spec, Scenario) else load_scenario(os.fspath(spec))
-    out = base.with_overrides(controller=controller, fidelity=fidelity, preset=preset,
-                              payload_kg=payload_kg, segments=segments,
-                              duration_s=duration_s, seed=seed)
-    loaded = load_preset(out.preset)  # an unknown or invalid preset fails here, before any work
+    out = base.with_overrides(**options)
+    loaded = plant_preset(out)  # an unknown or invalid preset or plant error fails here
+    designer_preset(out, loaded)
     out.reference.build(loaded, out.theta0_rad)  # a reference this arm cannot follow, too
     if out.controller == "pid" and loaded.name == "paper":
         raise HdfrmsError("the pid baseline diverges on the paper preset: run it with "
@@ -188,19 +184,17 @@ def _callback(progress: Progress | None, label: str, total_s: float):
 
 def run_once(s: Scenario, controller: str | None = None, plant: str = "mujoco",
              fused: bool = True, progress: Progress | None = None,
-             controller_options: dict | None = None, label: str | None = None) -> RunResult:
+             label: str | None = None) -> RunResult:
     """Run ``s`` (with ``controller`` in place of its own, if given) into a RunResult."""
-    options = dict(controller_options or {})
     update = _callback(progress, label or s.name, s.duration_s)
-    log, metrics = run_scenario(s, controller, progress=update, plant=plant, fused=fused,
-                                **options)
-    return RunResult(s, log, metrics, plant, fused, options)
+    log, metrics = run_scenario(s, controller, progress=update, plant=plant, fused=fused)
+    return RunResult(s, log, metrics, plant, fused)
 
 
 def amm_comparison(base: RunResult, progress: Progress | None = None) -> Comparison:
-    """``base`` again on the AMM plant, with its controller options."""
+    """``base`` again on the AMM plant, with its options."""
     amm = run_once(base.scenario, plant="amm", fused=base.fused, progress=progress,
-                   controller_options=base.controller_options, label="AMM plant")
+                   label="AMM plant")
     log, amm_log = base.log, amm.log
     metrics = {
         **{k: amm.metrics[k] for k in AMM_KEYS},
@@ -230,8 +224,8 @@ def controller_comparison(base: RunResult, comparator: str,
 def switching_comparison(base: RunResult, progress: Progress | None = None) -> Comparison:
     """``base``'s scenario with the servo's sgn switching (on the MuJoCo plant); the measure
     of chattering of both (:func:`~hdfrms_mj.runs.execute.high_frequency_current`)."""
-    sgn = run_once(base.scenario, fused=base.fused, progress=progress,
-                   controller_options={"switching": "sgn"}, label="sgn")
+    sgn = run_once(base.scenario.with_overrides(switching="sgn"), fused=base.fused,
+                   progress=progress, label="sgn")
     metrics = {"sat": high_frequency_current(base.log),
                "sgn": high_frequency_current(sgn.log),
                "measure": "RMS of I minus its 20 ms mean"}

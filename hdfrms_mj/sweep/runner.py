@@ -21,13 +21,13 @@ from hdfrms_mj.sweep.scenario import RunSpec
 OK, DIVERGED, ERROR, FAILED = "ok", "diverged", "error", "failed"
 
 
-def execute(scenario, options: dict) -> dict:
+def execute(scenario) -> dict:
     """The metrics of one run of the runs layer (:func:`hdfrms_mj.runs.results.run_once` on
     the checked scenario, what ``hdfrms_mj.api.run`` runs): the one adapter between the
-    engine and the simulator."""
+    engine and the simulator (every option is in the scenario)."""
     from hdfrms_mj.runs.results import configure, run_once
 
-    return run_once(configure(scenario), controller_options=options).metrics
+    return run_once(configure(scenario)).metrics
 
 
 def _one_line(text: str) -> str:
@@ -47,7 +47,7 @@ def run_one(spec: RunSpec) -> dict:
         if spec.preset_toml:
             scenario = dataclasses.replace(scenario,
                                            preset=presets.write_variant(spec.preset_toml))
-        metrics = execute(scenario, spec.options)
+        metrics = execute(scenario)
         metrics["preset"] = spec.preset_label  # not the variant's temporary path
         row["metrics"] = metrics
     except DivergenceError as exc:
