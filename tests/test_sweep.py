@@ -243,27 +243,29 @@ def test_two_workers_equal_one_worker_and_each_run_alone(reference, tmp_path):
 @needs_ray
 @pytest.mark.usefixtures("local_ray")
 def test_diverging_runs_are_rows_with_time_and_actuator(tmp_path):
-    # beta_e = 1e12 Pa (paper: 7e8) puts the oil column's pole far beyond what the 0.1 ms
-    # step resolves: the load pressure leaves its range within 0.1 s
+    # the uncertainties at 1000 times their size (the largest scale a scenario takes): the
+    # valve-current offset drives a load pressure out of its range within 0.1 s
     path = _file(tmp_path, """
 [sweep]
 scenario = "uncertain-300kg"
 duration_s = 0.25
 [axes]
 controller = ["composite", "asmc"]
-"fluid.bulk_modulus_pa" = [7e8, 1e12]
+uncertainty_scale = [1.0, 1000.0]
 """)
     out = tmp_path / "out"
     assert sweep_main([str(path), "--out", str(out), "--workers", "2"]) == 0
     rows = _rows(out)
     for row in rows:
-        if row["values"]["fluid.bulk_modulus_pa"] == 7e8:
+        if row["values"]["uncertainty_scale"] == 1.0:
             assert row["status"] == "ok" and row["metrics"]["steps"] == 2500
         else:
             assert row["status"] == "diverged" and row["metrics"] is None
             assert 0 < row["diverged_at_s"] < 0.1
             assert row["diverged_where"] in ("cylinder2", "cylinder3", "motor", "link 3")
-            assert f"t = {row['diverged_at_s']:.4f} s" in row["message"]
+            assert f"t = {row['diverged_at_s']:.4f} s (step {row['diverged_step']})" \
+                in row["message"]
+            assert sorted(row["diverged_state"]) == ["current", "force", "theta", "theta_dot"]
     flat = _csv_without_timing(out)
     assert [f["status"] for f in flat] == ["ok", "diverged", "ok", "diverged"]
     assert "## Runs that did not finish (2)" in (out / "summary.md").read_text()
