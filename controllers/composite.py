@@ -45,6 +45,7 @@ from controllers.servo import (
     PAPER_PHI,
     PAPER_XI,
     design_servo,
+    servo_logs,
     servo_state,
     servo_step,
 )
@@ -62,7 +63,7 @@ from controllers.vibration import (
     vibration_state,
     vibration_step,
 )
-from hdfrms_mj.design.actuator_model import actuator_model, valve_model
+from hdfrms_mj.design.actuator_model import actuator_model, designer_valves
 from hdfrms_mj.design.amm import AssumedModeModel
 from hdfrms_mj.design.decomposition import fast_subsystem
 from hdfrms_mj.design.modal import ModalEstimator
@@ -240,7 +241,7 @@ class CompositeController:
         if cfg.servo not in ("paper", "physical"):
             raise HdfrmsError(f"servo '{cfg.servo}' must be 'paper' or 'physical'")
         # the physical servo reads the chamber pressures (Measurement.chamber_pressures)
-        self.valve = valve_model(preset) if cfg.servo == "physical" else None
+        self.valve = designer_valves(preset) if cfg.servo == "physical" else None
         self.rigid = rigid_parameters(preset, payload_kg)
         self.critic = design_critic(cfg.omega, w0=cfg.w0, alpha=cfg.alpha,
                                     cross_units=learning_active(cfg))
@@ -310,8 +311,9 @@ class CompositeController:
 
     def extra_log(self, rows: int) -> dict:
         """The learning's log arrays of ``rows`` rows (``probe_current``,
-        ``critic_residual``), written by the step; {} without the learning options."""
-        return learning_logs(self.state.learning, rows)
+        ``critic_residual``; {} without the learning options) and the physical servo's
+        (``servo_flow_gain``), written by the step."""
+        return {**learning_logs(self.state.learning, rows), **servo_logs(self.state.servo, rows)}
 
     def schedule(self, theta, t: float | None = None) -> bool:
         """Redesign the vibration gains at the measured pose theta (rad), at time t (s;

@@ -31,13 +31,18 @@ from numba import njit
 
 from controllers.records import Record, RecordType, define_record
 from controllers.switching import switching
-from hdfrms_mj.design.actuator_model import ActuatorModel, ValveModel
+from hdfrms_mj.design.actuator_model import ActuatorModel
 from hdfrms_mj.errors import HdfrmsError
+from hdfrms_mj.plant.actuators import ActuatorSet, Fluid
 
 PAPER_XI = (27.0, 36.0, 28.0)
 PAPER_LAMBDA = (60.0, 90.0, 85.0)
 PAPER_PHI = 0.01
 TARGET_RATE_FILTER_S = 1e-3
+# the physical servo's flow-gain adaptation rates gamma (1/s; motor, cylinders 2, 3; 0: off,
+# controllers.servo_physical.adapt_flow_gain) and the steps between its log rows
+FLOW_ADAPT = (5.0, 5.0, 5.0)
+LOG_EVERY = 10
 
 
 class ServoDesign(NamedTuple):
@@ -51,10 +56,13 @@ class ServoDesign(NamedTuple):
     time_unit: float  # T1 (s)
     rate_feedforward: float  # k_r (dimensionless)
     pinv_feedforward: float  # k_p (dimensionless)
+    flow_adapt: np.ndarray  # gamma of the physical servo's flow-gain estimate (1/s)
+    log_every: int  # steps between the rows of the estimates' log
 
 
 SERVO_FIELDS = ("design", "actuators", "force_estimate", "previous_target", "target_rate",
-                "current", "physical", "valve", "pressure", "spool_lead")
+                "current", "physical", "valve", "pressure", "spool_lead", "flow_estimate",
+                "asked_speed", "step_count", "estimate_log")
 
 
 class ServoStateType(RecordType):
@@ -66,8 +74,12 @@ class ServoState(Record):
     ``force_estimate`` F^ (3,), the target's ``previous_target`` (N) and low-passed
     ``target_rate`` (N/s), and the ``current`` I_f1 (3,) A of the last step; ``physical``:
     the load-pressure-compensated law of :mod:`controllers.servo_physical` with the
-    designer's ``valve`` (a ValveModel), the measured chamber ``pressure`` (3, 2) Pa and the
-    state ``spool_lead`` (3,) A of its spool-lag compensation."""
+    designer's ``valve`` (the plant's :class:`~hdfrms_mj.plant.actuators.ActuatorSet` record
+    of the designer's preset, read by the plant's own orifice, volume and friction
+    functions), the measured chamber ``pressure`` (3, 2) Pa, the state ``spool_lead`` (3,) A
+    of its spool-lag compensation, the flow-gain estimates ``flow_estimate`` (3,) (the
+    valves' flow over the designer's), the speed ``asked_speed`` (3,) of the last step, the
+    ``step_count`` (1,) and the log ``estimate_log`` (rows, 3) of the estimates."""
 
 
 define_record(ServoState, ServoStateType, SERVO_FIELDS)
@@ -81,14 +93,15 @@ def _new_servo(*fields):
 def design_servo(actuators: ActuatorModel, xi=PAPER_XI, lam=PAPER_LAMBDA, phi=PAPER_PHI,
                  switching_name: str = "sat", time_units: str = "real",
                  force_scale: float = 300.0, rate_feedforward: float = 0.0,
-                 pinv_feedforward: float = 1.0) -> ServoDesign:
+                 pinv_feedforward: float = 1.0, flow_adapt=FLOW_ADAPT) -> ServoDesign:
     """The servo's constants for the designer's actuators (see the module docstring)."""
     if switching_name not in ("sat", "sgn"):
         raise HdfrmsError(f"switching '{switching_name}' must be 'sat' or 'sgn'")
     if time_units not in ("real", "paper"):
         raise HdfrmsError(f"time_units '{time_units}' must be 'real' or 'paper'")
     xi, lam = np.asarray(xi, float), np.asarray(lam, float)
-    for name, a in (("xi", xi), ("lam", lam)):
+    flow_adapt = np.asarray(flow_adapt, float)
+    for name, a in (("xi", xi), ("lam", lam), ("flow_adapt", flow_adapt)):
         if a.shape != (3,) or not np.all(np.isfinite(a)) or np.any(a < 0):
             raise HdfrmsError(f"servo {name} must be 3 finite gains >= 0, not {a.tolist()}")
     if not phi > 0:
@@ -103,18 +116,22 @@ def design_servo(actuators: ActuatorModel, xi=PAPER_XI, lam=PAPER_LAMBDA, phi=PA
         t1 = 1.0 / actuators.bulk_modulus_pa
         f_ref = np.ones(3)
     return ServoDesign(xi, lam, float(phi), switching_name == "sgn", f_ref, float(t1),
-                       float(rate_feedforward), float(pinv_feedforward))
+                       float(rate_feedforward), float(pinv_feedforward), flow_adapt,
+                       LOG_EVERY)
 
 
 def servo_state(design: ServoDesign, actuators: ActuatorModel,
-                valve: ValveModel | None = None) -> ServoState:
-    """A fresh record: F^ = 0, no target yet; with ``valve``, the physical servo's."""
+                valve: ActuatorSet | None = None, rows: int = 0) -> ServoState:
+    """A fresh record: F^ = 0, no target yet, theta^ = 1; with ``valve`` (the designer's
+    :class:`~hdfrms_mj.plant.actuators.ActuatorSet`), the physical servo's, logging its
+    estimates into ``rows`` rows."""
     physical = valve is not None
     if valve is None:  # the record's type is the same either way
-        valve = ValveModel(*(np.zeros(3) for _ in range(13)), laminar_pa=0.0, leakage_on=0.0,
-                           friction_on=0.0, stribeck_v=1.0, smooth_v=1.0)
+        fluid = Fluid(*(0.0 for _ in Fluid._fields))
+        valve = ActuatorSet(*(np.zeros(3) for _ in ActuatorSet._fields[:-1]), fluid=fluid)
     return _new_servo(design, actuators, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3),
-                      physical, valve, np.zeros((3, 2)), np.zeros(3))
+                      physical, valve, np.zeros((3, 2)), np.zeros(3), np.ones(3), np.zeros(3),
+                      np.zeros(1, np.int64), np.zeros((max(int(rows), 1), 3)))
 
 
 @njit(cache=True)
@@ -150,3 +167,18 @@ def servo_step(servo, target, force, pinv_rate, area, dt, first):
                             + f_ref * (servo.force_estimate[j] + servo.design.xi[j] * sw) / t1) \
             / (c * ap * kqki)
         servo.force_estimate[j] += dt * servo.design.adapt_rate[j] * s_f / t1
+
+
+@njit(cache=True)
+def _set_estimate_log(servo, log):
+    servo.estimate_log = log
+
+
+def servo_logs(servo: ServoState, rows: int) -> dict:
+    """A fresh log of ``rows`` rows written by the physical servo from now on: the run log's
+    ``servo_flow_gain`` (rows, 3), its flow-gain estimates; {} for the paper's servo."""
+    if not servo.physical:
+        return {}
+    log = np.zeros((rows, 3))
+    _set_estimate_log(servo, log)
+    return {"servo_flow_gain": log}

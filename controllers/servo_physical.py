@@ -54,6 +54,7 @@ from numba import njit
 
 from controllers.servo import sliding_surface
 from hdfrms_mj.plant.geometry import length_and_arm
+from hdfrms_mj.plant.hydraulics_physical import friction, port_flows, volumes
 
 G_FLOOR_PA = 1e4  # the smallest pressure drop the inverse divides by (Pa): a starved valve
 # xi of the physical servo: the paper's / 10, / 20, / 40, boundary-layer bandwidths xi / phi of
@@ -63,55 +64,32 @@ PHYSICAL_XI = (2.7, 1.8, 0.7)
 # the spool lag's compensation: the spool follows the servo through a lag SPOOL_LEAD times
 # faster than its own (at the price of SPOOL_LEAD times its current at high frequency)
 SPOOL_LEAD = 10.0
+# the flow-gain estimate theta^ (the valve's flow over the designer's): its projection
+# bounds and the speed / force-rate scales under which the regressor fades (rad/s; 1/s of
+# the actuator's capacity max(A1, A2) P_s)
+FLOW_BOUNDS = (0.6, 1.6)
+FLOW_SPEED_FLOOR = 0.1
+FLOW_RATE_FLOOR = 5.0
 
 
 @njit(cache=True)
-def orifice_root(dp, plam):
-    """r(dp) = dp / (dp^2 + p_lam^2)^(1/4) (sqrt(Pa)): the plant's regularised orifice law."""
-    plam = max(plam, 1e-3)
-    s = dp * dp + plam * plam
-    return dp * s**-0.25
+def force_rate_gain(p1, p2, w1, w2, valve, j, positive):
+    """g+ (``positive``) or g- of the module docstring, du/dI (m^3/s per ampere, weighted by
+    w = A / V in 1/m): the plant's port flows (``port_flows``) of one ampere at the measured
+    pressures, with the designer's valve ``valve`` (an ActuatorSet). Floored where the valve
+    is starved (every drop below G_FLOOR_PA) and no current would give the flow."""
+    q1, _, q2, _ = port_flows(p1, p2, 1.0 if positive else -1.0, valve, j)
+    g = (w1 * q1 - w2 * q2) if positive else (w2 * q2 - w1 * q1)
+    floor = valve.kv[j] * valve.ki[j] * (w1 + w2) * math.sqrt(G_FLOOR_PA)
+    return max(g, floor)
 
 
 @njit(cache=True)
-def chamber_volumes(y, valve, j):
-    """(V1, V2) in m^3 of actuator j at length y (m), as the plant computes them (a rod
-    pressed past its stop keeps half its dead volume)."""
-    v0a, v0b = valve.dead1[j], valve.dead2[j]
-    v1 = v0a + valve.vol_area1[j] * (y - valve.y_min[j])
-    v2 = v0b + valve.vol_area2[j] * (valve.y_max[j] - y)
-    return max(v1, 0.5 * v0a), max(v2, 0.5 * v0b)
-
-
-@njit(cache=True)
-def friction_force(v, valve, j):
-    """F_f (N; N m) at rod speed v (m/s; rad/s): the plant's friction law (ValveModel)."""
-    if valve.friction_on < 0.5:
-        return 0.0
-    ex = math.exp(-(v / valve.stribeck_v) ** 2)
-    return valve.viscous[j] * v + (valve.coulomb[j] + valve.stribeck[j] * ex) \
-        * math.tanh(v / valve.smooth_v)
-
-
-@njit(cache=True)
-def force_rate_gain(p1, p2, w1, w2, kv, supply, tank, plam, positive):
-    """g+ (``positive``) or g- of the module docstring, du/dx_v (1/s: m^3/s per m of spool,
-    weighted by w = A / V in 1/m); each drop is floored at G_FLOOR_PA, where the valve is
-    starved and no current would give the flow."""
-    floor = math.sqrt(G_FLOOR_PA)
-    if positive:
-        r1, r2 = orifice_root(supply - p1, plam), orifice_root(p2 - tank, plam)
-    else:
-        r1, r2 = orifice_root(p1 - tank, plam), orifice_root(supply - p2, plam)
-    return kv * (w1 * max(r1, floor) + w2 * max(r2, floor))
-
-
-@njit(cache=True)
-def inverse_flow(u, p1, p2, w1, w2, kv, ki, supply, tank, plam):
-    """The current I (A) whose spool x_v = K_i I gives the force-rate flow
-    u = w1 Q1 - w2 Q2 (m^3/s weighted by w = A / V, 1/m) at chamber pressures p1, p2 (Pa)."""
-    g = force_rate_gain(p1, p2, w1, w2, kv, supply, tank, plam, u >= 0.0)
-    return u / (g * ki)
+def inverse_flow(u, p1, p2, w1, w2, valve, j):
+    """The current I (A) whose spool gives the force-rate flow u = w1 Q1 - w2 Q2 (m^3/s
+    weighted by w = A / V, 1/m) at chamber pressures p1, p2 (Pa) through the designer's valve
+    j: u over the plant's orifice law at one ampere (:func:`force_rate_gain`)."""
+    return u / force_rate_gain(p1, p2, w1, w2, valve, j, u >= 0.0)
 
 
 @njit(cache=True)
@@ -131,35 +109,80 @@ def spool_lead(servo, j, current, tau, dt, first):
 
 
 @njit(cache=True)
+def adapt_flow_gain(servo, j, velocity_source, speed, s_force, flow_rate, dt):
+    """One step of the flow-gain estimate theta^_j (the valve's flow over the designer's),
+    projected onto FLOW_BOUNDS. A velocity source (the motor): its measured ``speed`` against
+    the speed asked the step before, e = v - v*, theta^ += dt gamma theta^ e v* / (v*^2 +
+    v0^2) (theta^ -> theta at the rate gamma where the rotor follows its flow). A force-
+    controlled cylinder: the force error s = F_s - F (``s_force``, N) against the flow it
+    asked, beta u* (``flow_rate``, N/s), theta^ -= dt gamma theta^ k_f s beta u* /
+    ((beta u*)^2 + c^2), k_f = xi / phi the force loop's gain (quasi-statically
+    s = beta u* (1 - theta / theta^) / k_f)."""
+    gamma = servo.design.flow_adapt[j]
+    if gamma <= 0.0:
+        return
+    th = servo.flow_estimate[j]
+    if velocity_source:
+        asked = servo.asked_speed[j]
+        step = gamma * th * (speed - asked) * asked \
+            / (asked * asked + FLOW_SPEED_FLOOR * FLOW_SPEED_FLOOR)
+    else:
+        act = servo.actuators
+        c = FLOW_RATE_FLOOR * max(act.area1[j], act.area2[j]) * act.supply_pa
+        k_f = servo.design.xi[j] / (servo.design.boundary * servo.design.time_unit)
+        step = -gamma * th * k_f * s_force * flow_rate / (flow_rate * flow_rate + c * c)
+    servo.flow_estimate[j] = min(max(th + dt * step, FLOW_BOUNDS[0]), FLOW_BOUNDS[1])
+
+
+@njit(cache=True)
+def _log_estimates(servo):
+    """Every LOG_EVERY-th step: the flow-gain estimates into ``servo.estimate_log``."""
+    n = servo.step_count[0]
+    servo.step_count[0] = n + 1
+    row = n // servo.design.log_every
+    if n % servo.design.log_every == 0 and row < servo.estimate_log.shape[0]:
+        for j in range(3):
+            servo.estimate_log[row, j] = servo.flow_estimate[j]
+
+
+@njit(cache=True)
 def physical_servo_step(servo, target, force, slow, i_f2, theta, theta_dot, dt, first):
     """I_f1 (A) into ``servo.current`` from the targets F_s, measured forces F (N), the slow
     manifold's record ``slow`` (its pseudo-inverse's rate in N/s, I_s2 in A, rod speed in
     m/s), I_f2 (A), the joint angles (rad) and rates (rad/s) and ``servo.pressure`` (3, 2)
-    Pa; see the module docstring. Updates F^ and the targets' rate like the paper's servo."""
+    Pa; see the module docstring. Updates F^, the flow-gain estimates and the targets' rate
+    like the paper's servo."""
     act, valve = servo.actuators, servo.valve
-    beta, supply, tank = act.bulk_modulus_pa, act.supply_pa, act.tank_pa
+    beta = act.bulk_modulus_pa
+    if first:
+        servo.step_count[0] = 0
     for j in range(3):
         direct = 1.0 if act.direct_drive[j] else 0.0
         y, arm = length_and_arm(theta[j], act.mount_a[j], act.mount_b[j],
                                 act.mount_offset[j], direct)
+        speed = arm * theta_dot[j]
         # the pressure force must also carry the rod's friction at the measured speed
-        f_target = target[j] + friction_force(arm * theta_dot[j], valve, j)
+        f_target = target[j] + friction(speed, valve, j)[0]
         f_meas = force[j]
         s_f, sw = sliding_surface(servo, j, f_target, f_meas, dt, first)
         f_ref, t1 = servo.design.force_ref[j], servo.design.time_unit
         rate = (servo.design.rate_feedforward * servo.target_rate[j]
                 + servo.design.pinv_feedforward * slow.pinv_rate[j]
                 + f_ref * (servo.force_estimate[j] + servo.design.xi[j] * sw) / t1)
-        v1, v2 = chamber_volumes(y, valve, j)
+        v1, v2 = volumes(y, valve, j)
         a1, a2 = act.area1[j], act.area2[j]
         w1, w2 = a1 / v1, a2 / v2
         p1, p2 = servo.pressure[j, 0], servo.pressure[j, 1]
-        q_leak = valve.leak[j] * valve.leakage_on * (p1 - p2)
+        q_leak = valve.leak[j] * valve.fluid.leakage_on * (p1 - p2)
         # the rod speed I_s2 supplies: the measured one, the commanded one at a velocity
         # source (the motor, whose oil column is too stiff for a force loop at 10 kHz)
+        source = slow.velocity_source[j]
         u = rate / beta + slow.rod_speed[j] * (a1 * w1 + a2 * w2) + q_leak * (w1 + w2)
-        total = inverse_flow(u, p1, p2, w1, w2, valve.kv[j], valve.ki[j], supply, tank,
-                             valve.laminar_pa)
+        if not first:
+            adapt_flow_gain(servo, j, source, speed, s_f * f_ref, beta * u, dt)
+        servo.asked_speed[j] = slow.rod_speed[j]
+        total = inverse_flow(u, p1, p2, w1, w2, valve, j) / servo.flow_estimate[j]
         total = spool_lead(servo, j, total, valve.spool_tau[j], dt, first)
         servo.current[j] = total - (slow.current[j] + i_f2[j])
         servo.force_estimate[j] += dt * servo.design.adapt_rate[j] * s_f / t1
+    _log_estimates(servo)

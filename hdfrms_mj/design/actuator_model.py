@@ -26,6 +26,7 @@ import numpy as np
 
 from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.params import Preset, spool_time_constant
+from hdfrms_mj.plant.actuators import ActuatorSet
 from hdfrms_mj.plant.geometry import moment_arm
 
 
@@ -153,3 +154,15 @@ def valve_model(preset: Preset) -> ValveModel:
                       leakage_on=float(ph.leakage), friction_on=float(ph.friction),
                       stribeck_v=float(ph.stribeck_velocity_m_s),
                       smooth_v=float(ph.friction_smoothing_m_s))
+
+
+def designer_valves(preset: Preset) -> ActuatorSet:
+    """The designer's valves, chambers and friction in the plant's own record
+    (:class:`~hdfrms_mj.plant.actuators.ActuatorSet`) built from the designer's preset: the
+    physical servo reads them through the plant's orifice, volume and friction functions
+    (:mod:`hdfrms_mj.plant.hydraulics_physical`), so that its model is the plant's law with
+    the designer's numbers, never the plant's."""
+    if not isinstance(preset, Preset):
+        raise HdfrmsError(f"designer_valves: preset must be a Preset, not "
+                          f"{type(preset).__name__}")
+    return ActuatorSet.from_preset(preset)

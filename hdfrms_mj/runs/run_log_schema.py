@@ -32,6 +32,7 @@ class Series:
     dtype: type = np.float64
     fidelity: str | None = None  # "physical": written by physical-fidelity runs only
     learning: bool = False  # written by runs with the critic's learning options only
+    controller: bool = False  # written by the controller's own step (its extra_log)
 
 
 SERIES = (
@@ -63,6 +64,9 @@ SERIES = (
            "valve current (controllers/critic_learning.py)", learning=True),
     Series("critic_residual", ("n", 2), "-", "the critic's Hamiltonian residual e_P and "
            "running cost e'Qe + mu'R mu over the joints that learn", learning=True),
+    Series("servo_flow_gain", ("n", 3), "-", "the physical servo's estimate of each valve's "
+           "flow gain over its designer's (controllers/servo_physical.py)",
+           fidelity="physical", controller=True),
 )
 BY_KEY = {s.key: s for s in SERIES}
 
@@ -79,7 +83,8 @@ REPLAY_KEYS = ("t", "qpos", "payload", "model_xml")  # what every replay needs
 
 def series_keys(fidelity: str = "paper") -> tuple[str, ...]:
     """The per-row keys a run of ``fidelity`` writes, in the schema's order."""
-    return tuple(s.key for s in SERIES if s.fidelity in (None, fidelity) and not s.learning)
+    return tuple(s.key for s in SERIES if s.fidelity in (None, fidelity) and not s.learning
+                 and not s.controller)
 
 
 def shape_of(key: str, rows: int, nq: int) -> tuple[int, ...]:
