@@ -43,6 +43,9 @@ TARGET_RATE_FILTER_S = 1e-3
 # controllers.servo_physical.adapt_flow_gain) and the steps between its log rows
 FLOW_ADAPT = (5.0, 5.0, 5.0)
 LOG_EVERY = 10
+LEAD_TAU_SCALE = (0.5, 1.41, 1.0)
+LEAD_RATIO = 10.0
+SPEED_BLEND = (1.0, 0.4, 0.5)
 
 
 class ServoDesign(NamedTuple):
@@ -57,12 +60,15 @@ class ServoDesign(NamedTuple):
     rate_feedforward: float  # k_r (dimensionless)
     pinv_feedforward: float  # k_p (dimensionless)
     flow_adapt: np.ndarray  # gamma of the physical servo's flow-gain estimate (1/s)
+    lead_tau_scale: np.ndarray  # (3,) the spool lead's time constant over the designer's spool's
+    lead_ratio: float  # the spool lead's zero over its pole
+    speed_blend: np.ndarray  # (3,) the measured rod speed's share of the flow fed forward
     log_every: int  # steps between the rows of the estimates' log
 
 
 SERVO_FIELDS = ("design", "actuators", "force_estimate", "previous_target", "target_rate",
                 "current", "physical", "valve", "pressure", "spool_lead", "flow_estimate",
-                "asked_speed", "step_count", "estimate_log")
+                "asked_speed", "flow_filter", "step_count", "estimate_log")
 
 
 class ServoStateType(RecordType):
@@ -79,6 +85,7 @@ class ServoState(Record):
     functions), the measured chamber ``pressure`` (3, 2) Pa, the state ``spool_lead`` (3,) A
     of its spool-lag compensation, the flow-gain estimates ``flow_estimate`` (3,) (the
     valves' flow over the designer's), the speed ``asked_speed`` (3,) of the last step, the
+    estimate's filtered error and regressor ``flow_filter`` (3, 2), the
     ``step_count`` (1,) and the log ``estimate_log`` (rows, 3) of the estimates."""
 
 
@@ -117,7 +124,8 @@ def design_servo(actuators: ActuatorModel, xi=PAPER_XI, lam=PAPER_LAMBDA, phi=PA
         f_ref = np.ones(3)
     return ServoDesign(xi, lam, float(phi), switching_name == "sgn", f_ref, float(t1),
                        float(rate_feedforward), float(pinv_feedforward), flow_adapt,
-                       LOG_EVERY)
+                       np.array(LEAD_TAU_SCALE, float), LEAD_RATIO,
+                       np.array(SPEED_BLEND, float), LOG_EVERY)
 
 
 def servo_state(design: ServoDesign, actuators: ActuatorModel,
@@ -131,7 +139,7 @@ def servo_state(design: ServoDesign, actuators: ActuatorModel,
         valve = ActuatorSet(*(np.zeros(3) for _ in ActuatorSet._fields[:-1]), fluid=fluid)
     return _new_servo(design, actuators, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3),
                       physical, valve, np.zeros((3, 2)), np.zeros(3), np.ones(3), np.zeros(3),
-                      np.zeros(1, np.int64), np.zeros((max(int(rows), 1), 3)))
+                      np.zeros((3, 2)), np.zeros(1, np.int64), np.zeros((max(int(rows), 1), 3)))
 
 
 @njit(cache=True)

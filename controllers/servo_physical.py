@@ -70,6 +70,10 @@ SPOOL_LEAD = 10.0
 FLOW_BOUNDS = (0.6, 1.6)
 FLOW_SPEED_FLOOR = 0.1
 FLOW_RATE_FLOOR = 5.0
+# the estimate reads its error and regressor low-passed at this time constant (s): the force
+# loop's own ripple (80-270 Hz where a spool is slower or faster than the designer's) is
+# correlated in both and, unfiltered, drove the estimate to its bound
+FLOW_FILTER_S = 0.02
 
 
 @njit(cache=True)
@@ -100,7 +104,8 @@ def spool_lead(servo, j, current, tau, dt, first):
     (tau s + 1) / (tau / SPOOL_LEAD s + 1). tau = 0 (no lag): ``current`` itself."""
     if tau <= 0.0:
         return current
-    fast = tau / SPOOL_LEAD
+    tau = tau * servo.design.lead_tau_scale[j]
+    fast = tau / servo.design.lead_ratio
     if first:
         servo.spool_lead[j] = current
     z = servo.spool_lead[j] - (current - servo.spool_lead[j]) * math.expm1(-dt / fast)
@@ -112,25 +117,30 @@ def spool_lead(servo, j, current, tau, dt, first):
 def adapt_flow_gain(servo, j, velocity_source, speed, s_force, flow_rate, dt):
     """One step of the flow-gain estimate theta^_j (the valve's flow over the designer's),
     projected onto FLOW_BOUNDS. A velocity source (the motor): its measured ``speed`` against
-    the speed asked the step before, e = v - v*, theta^ += dt gamma theta^ e v* / (v*^2 +
-    v0^2) (theta^ -> theta at the rate gamma where the rotor follows its flow). A force-
-    controlled cylinder: the force error s = F_s - F (``s_force``, N) against the flow it
-    asked, beta u* (``flow_rate``, N/s), theta^ -= dt gamma theta^ k_f s beta u* /
-    ((beta u*)^2 + c^2), k_f = xi / phi the force loop's gain (quasi-statically
-    s = beta u* (1 - theta / theta^) / k_f)."""
+    the speed asked the step before, e = v - v*, r = v*, floor v0 (theta^ -> theta at the
+    rate gamma where the rotor follows its flow). A force-controlled cylinder: the force
+    error s = F_s - F (``s_force``, N) against the flow it asked, e = -k_f s, r = beta u*
+    (``flow_rate``, N/s), floor c = FLOW_RATE_FLOOR max(A1, A2) P_s, k_f = xi / phi the force
+    loop's gain (quasi-statically s = beta u* (1 - theta / theta^) / k_f). Both e and r
+    low-passed at FLOW_FILTER_S (states ``servo.flow_filter``), then
+    theta^ += dt gamma theta^ e r / (r^2 + floor^2)."""
     gamma = servo.design.flow_adapt[j]
     if gamma <= 0.0:
         return
     th = servo.flow_estimate[j]
     if velocity_source:
-        asked = servo.asked_speed[j]
-        step = gamma * th * (speed - asked) * asked \
-            / (asked * asked + FLOW_SPEED_FLOOR * FLOW_SPEED_FLOOR)
+        error, regressor = speed - servo.asked_speed[j], servo.asked_speed[j]
+        floor = FLOW_SPEED_FLOOR
     else:
         act = servo.actuators
-        c = FLOW_RATE_FLOOR * max(act.area1[j], act.area2[j]) * act.supply_pa
         k_f = servo.design.xi[j] / (servo.design.boundary * servo.design.time_unit)
-        step = -gamma * th * k_f * s_force * flow_rate / (flow_rate * flow_rate + c * c)
+        error, regressor = -k_f * s_force, flow_rate
+        floor = FLOW_RATE_FLOOR * max(act.area1[j], act.area2[j]) * act.supply_pa
+    a = dt / (FLOW_FILTER_S + dt)
+    servo.flow_filter[j, 0] += a * (error - servo.flow_filter[j, 0])
+    servo.flow_filter[j, 1] += a * (regressor - servo.flow_filter[j, 1])
+    e, r = servo.flow_filter[j, 0], servo.flow_filter[j, 1]
+    step = gamma * th * e * r / (r * r + floor * floor)
     servo.flow_estimate[j] = min(max(th + dt * step, FLOW_BOUNDS[0]), FLOW_BOUNDS[1])
 
 
@@ -177,7 +187,16 @@ def physical_servo_step(servo, target, force, slow, i_f2, theta, theta_dot, dt, 
         # the rod speed I_s2 supplies: the measured one, the commanded one at a velocity
         # source (the motor, whose oil column is too stiff for a force loop at 10 kHz)
         source = slow.velocity_source[j]
-        u = rate / beta + slow.rod_speed[j] * (a1 * w1 + a2 * w2) + q_leak * (w1 + w2)
+        # the reference's share leads by what the spool lead leaves of the designer's lag
+        # (the reference is known ahead: a lead there costs no stability)
+        lag_left = valve.spool_tau[j] * (1.0 - servo.design.lead_tau_scale[j])
+        if source:  # the commanded speed: the reference's rate plus the critic's command
+            fed = slow.rod_speed[j] + lag_left * slow.reference_accel[j]
+        else:
+            blend = servo.design.speed_blend[j]
+            fed = blend * slow.rod_speed[j] + (1.0 - blend) \
+                * (slow.reference_speed[j] + lag_left * slow.reference_accel[j])
+        u = rate / beta + fed * (a1 * w1 + a2 * w2) + q_leak * (w1 + w2)
         if not first:
             adapt_flow_gain(servo, j, source, speed, s_f * f_ref, beta * u, dt)
         servo.asked_speed[j] = slow.rod_speed[j]

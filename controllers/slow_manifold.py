@@ -44,7 +44,7 @@ PINV_DELTA_M = 0.005  # delta of the damped pseudo-inverse (m)
 
 SLOW_FIELDS = ("rigid", "actuators", "delta", "decouple", "velocity_source", "rate_gain",
                "mass", "bias", "gravity", "torque", "force", "pinv_rate", "area", "current",
-               "rod_speed")
+               "rod_speed", "reference_speed", "reference_accel")
 
 
 class SlowManifoldType(RecordType):
@@ -57,8 +57,10 @@ class SlowManifold(Record):
     ActuatorModel), ``delta`` (m), ``decouple``, ``velocity_source`` (3,) bool, ``rate_gain``
     k2 (3,) 1/s. At the last step: the rigid model's ``mass`` M1 (3, 3), ``bias`` h1 (3,) and
     ``gravity`` G1 (3,), and per joint (3,) ``torque`` tau_d (N m), ``force`` F_d (N),
-    ``pinv_rate`` (N/s), ``area`` A_p (m^2), ``current`` I_s2 (A) and ``rod_speed`` y_dot
-    (m/s; rad/s for the motor) that I_s2 supplies (the commanded one at a velocity source)."""
+    ``pinv_rate`` (N/s), ``area`` A_p (m^2), ``current`` I_s2 (A), ``rod_speed`` y_dot
+    (m/s; rad/s for the motor) that I_s2 supplies (the commanded one at a velocity source)
+    and the reference's rod speed ``reference_speed`` J theta_r_dot (m/s; rad/s) and its
+    rate ``reference_accel`` J theta_r_ddot (m/s^2; rad/s^2)."""
 
 
 define_record(SlowManifold, SlowManifoldType, SLOW_FIELDS)
@@ -84,7 +86,7 @@ def slow_manifold(rigid, actuators: ActuatorModel, delta: float, decouple: bool,
         raise HdfrmsError("slow_manifold: velocity_source must be 3 flags and rate_gain 3 "
                           f"positive rates (1/s), not {source.tolist()}, {gain.tolist()}")
     return _new_slow(rigid, actuators, float(delta), bool(decouple), source, gain,
-                     np.zeros((3, 3)), *(np.zeros(3) for _ in range(8)))
+                     np.zeros((3, 3)), *(np.zeros(3) for _ in range(10)))
 
 
 def velocity_source_joints(preset: Preset, rigid, dt: float) -> np.ndarray:
@@ -147,3 +149,5 @@ def slow_step(slow, theta, theta_dot, accel, accel_d, rate_d, v, last_current):
         slow.torque[j], slow.force[j], slow.pinv_rate[j], slow.area[j] = \
             tau_d, f_slow, pinv_rate, ap
         slow.rod_speed[j] = ydot
+        slow.reference_speed[j] = arm * rate_d[j]
+        slow.reference_accel[j] = arm * accel_d[j]

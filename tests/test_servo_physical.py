@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from controllers.servo_physical import chamber_volumes, inverse_flow
-from hdfrms_mj.design.actuator_model import actuator_model, valve_model
+from controllers.servo_physical import inverse_flow
+from hdfrms_mj.design.actuator_model import actuator_model, designer_valves, valve_model
 from hdfrms_mj.params import load_preset
 from hdfrms_mj.plant import hydraulics_physical
 from hdfrms_mj.plant.actuators import ActuatorSet
@@ -23,17 +23,15 @@ def feasible():
 @pytest.mark.parametrize("p1, p2", [(4e6, 18e6), (15e6, 2e6), (12e6, 12e6), (0.5e6, 24.5e6)])
 def test_inverse_flow_composed_with_plant_orifice_is_identity(feasible, joint, sign, p1, p2):
     """u = w1 Q1 - w2 Q2 of the plant's port flows at the inverted current equals the asked u
-    to 1e-9 (the inverse divides by the same regularised sqrt law the plant multiplies by)."""
+    to 1e-9 (the inverse divides by the plant's own orifice law, read with the designer's
+    numbers: here the designer's preset is the plant's)."""
     act, model, valve = ActuatorSet.from_preset(feasible), actuator_model(feasible), \
-        valve_model(feasible)
-    assert valve.kv[joint] == act.kv[joint] and valve.ki[joint] == act.ki[joint]
+        designer_valves(feasible)
     y = 0.5 * (act.y_min[joint] + act.y_max[joint]) if joint else 0.3
-    v1, v2 = chamber_volumes(y, valve, joint)
-    assert (v1, v2) == hydraulics_physical.volumes(y, act, joint)
+    v1, v2 = hydraulics_physical.volumes(y, valve, joint)
     w1, w2 = model.area1[joint] / v1, model.area2[joint] / v2
     for u in sign * np.array([1e-6, 1e-3, 1.0, 30.0]):  # 1/s: small to a full-stroke speed
-        current = inverse_flow(u, p1, p2, w1, w2, valve.kv[joint], valve.ki[joint],
-                               model.supply_pa, model.tank_pa, valve.laminar_pa)
+        current = inverse_flow(u, p1, p2, w1, w2, valve, joint)
         assert np.sign(current) == sign
         q1, _, q2, _ = hydraulics_physical.port_flows(p1, p2, current, act, joint)
         assert w1 * q1 - w2 * q2 == pytest.approx(u, rel=1e-9)
@@ -45,12 +43,11 @@ def test_physical_servo_pushes_towards_its_target_and_keeps_the_sum(feasible):
     cylinder, and the logged parts add up to the current, I = I_s2 + I_f2 + I_f1."""
     from controllers.composite import CompositeConfig, CompositeController
     from controllers.measurement import Measurement
-    from controllers.servo_physical import friction_force
 
     ctl = CompositeController(feasible, 300.0, 10, CompositeConfig(
         servo="physical", vibration=False, learn=False, start_blend_s=0.0))
-    model, valve = actuator_model(feasible), valve_model(feasible)
-    assert friction_force(0.0, valve, 1) == 0.0
+    model, valve = actuator_model(feasible), designer_valves(feasible)
+    assert hydraulics_physical.friction(0.0, valve, 1)[0] == 0.0
     ctl.reset()
     p = np.full((3, 2), 10e6)
     force = model.area1 * p[:, 0] - model.area2 * p[:, 1]

@@ -133,9 +133,9 @@ def test_the_servo_lead_makes_the_spool_faster(feasible):
     under a third of the valve's own time constant, and settles on the target."""
     from controllers.servo import design_servo, servo_state
     from controllers.servo_physical import spool_lead
-    from hdfrms_mj.design.actuator_model import actuator_model, valve_model
+    from hdfrms_mj.design.actuator_model import actuator_model, designer_valves
 
-    model, valve = actuator_model(feasible), valve_model(feasible)
+    model, valve = actuator_model(feasible), designer_valves(feasible)
     servo = servo_state(design_servo(model), model, valve)
     act = ActuatorSet.from_preset(feasible)
     tau = valve.spool_tau[1]

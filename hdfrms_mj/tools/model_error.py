@@ -78,7 +78,8 @@ def plant_preset(design: Preset, errors: dict) -> Preset:
 
 
 def run_model_error(scenario: str, errors: dict, preset: str = "feasible",
-                    duration_s: float | None = None, designer_payload_kg=None, **options):
+                    duration_s: float | None = None, designer_payload_kg=None,
+                    servo: dict | None = None, **options):
     """(log, controller) of ``scenario`` in physical fidelity: the controller designed from
     ``preset`` (and ``designer_payload_kg``, default the scenario's), the plant from
     :func:`plant_preset` of it; ``options`` go to the controller's configuration."""
@@ -88,6 +89,8 @@ def run_model_error(scenario: str, errors: dict, preset: str = "feasible",
     design_cfg.designer_payload_kg = designer_payload_kg
     plant_cfg = dataclasses.replace(design_cfg, preset=plant_preset(design_cfg.preset, errors))
     ctl = make_controller(s.controller, design_cfg, **options)
+    if servo:  # the servo's design constants changed (a study of its own design)
+        ctl.servo = ctl.servo._replace(**servo)
     loop = ClosedLoop(plant_cfg, ctl)
     return loop.run(), ctl
 
@@ -100,7 +103,9 @@ def summary(log) -> dict:
     out = {"rms": np.sqrt(np.mean(e**2, axis=0)).tolist(),
            "peak": np.max(np.abs(e), axis=0).tolist(),
            "pressure_limited": float(np.mean(log["pressure_limited"])),
-           "clipped": float(np.max(np.mean(np.asarray(log["valve_clipped"])[1:], axis=0)))}
+           "clipped": float(np.max(np.mean(np.asarray(log["valve_clipped"])[1:], axis=0))),
+           "estimate": np.asarray(log["servo_flow_gain"])[-1].tolist()
+           if "servo_flow_gain" in log else None}
     out["ok"] = bool(max(out["rms"]) <= BOUNDS["rms"] and max(out["peak"]) <= BOUNDS["peak"]
                      and out["pressure_limited"] <= BOUNDS["pressure_limited"]
                      and out["clipped"] <= BOUNDS["clipped"])
@@ -129,7 +134,9 @@ def random_errors(count: int, seed: int = 0) -> list[tuple[str, dict]]:
             errors[group] = float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
         errors["leakage"] = float(rng.uniform(*RANGES["leakage"]))
         errors["supply"] = float(rng.uniform(*RANGES["supply"]))
-        out.append((f"random {k}", errors))
+        label = ", ".join(f"{name.replace('.discharge_coefficient', ' Cd')} x{f:.2f}"
+                          for name, f in errors.items())
+        out.append((f"random {k}: {label}", errors))
     return out
 
 
@@ -137,12 +144,13 @@ def _row(scenario, label, errors, duration_s, options):
     try:
         log, _ = run_model_error(scenario, errors, duration_s=duration_s, **options)
     except HdfrmsError as exc:  # a divergence: reported, not raised
-        return f"| {scenario} | {label} | diverged: {exc} | | | | no |", False
+        return f"| {scenario} | {label} | diverged: {exc} | | | | | no |", False
     m = summary(log)
     rms = " / ".join(f"{v:.1e}" for v in m["rms"])
     peak = " / ".join(f"{v:.1e}" for v in m["peak"])
+    est = " / ".join(f"{v:.2f}" for v in m["estimate"]) if m["estimate"] else "-"
     return (f"| {scenario} | {label} | {rms} | {peak} | {m['pressure_limited']:.3f} | "
-            f"{m['clipped']:.3f} | {'yes' if m['ok'] else 'NO'} |"), m["ok"]
+            f"{m['clipped']:.3f} | {est} | {'yes' if m['ok'] else 'NO'} |"), m["ok"]
 
 
 def main(argv=None) -> int:
@@ -152,19 +160,27 @@ def main(argv=None) -> int:
     parser.add_argument("--random", type=int, default=0, help="plants with every error drawn")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--only", default="", help="labels to run (comma-separated)")
+    parser.add_argument("--servo", default="", help="servo design overrides, k=v,k=v")
+    parser.add_argument("--xi", default="", help="the servo's xi, a/b/c")
     args = parser.parse_args(argv)
     cases = random_errors(args.random, args.seed) if args.random else single_errors()
     if args.only:
-        cases = [c for c in cases if c[0] in args.only.split(",")]
+        cases = [c for c in cases if c[0].split(":")[0] in args.only.split(",")]
     scenarios = args.scenarios.split(",")
+    options = {"servo": None}
+    overrides = {k: np.array([float(x) for x in v.split("/")]) if "/" in v else float(v)
+                 for k, v in (kv.split("=") for kv in args.servo.split(",") if kv)}
+    options["servo"] = overrides
+    if args.xi:
+        options["xi"] = tuple(float(x) for x in args.xi.split("/"))
     print("| scenario | plant error | RMS from 3 s (rad), joints 1 / 2 / 3 | peak from 3 s | "
-          "pressure-limited | clipped | within bounds |")
-    print("|---|---|---|---|---|---|---|")
+          "pressure-limited | clipped | flow-gain estimates at the end | within bounds |")
+    print("|---|---|---|---|---|---|---|---|")
     passed = total = 0
     for k, (label, errors) in enumerate(cases):
         scenario = scenarios[k % len(scenarios)] if args.random else None
         for s in ([scenario] if scenario else scenarios):
-            line, ok = _row(s, label, errors, args.duration, {})
+            line, ok = _row(s, label, errors, args.duration, options)
             print(line, flush=True)
             passed, total = passed + ok, total + 1
     print(f"\n{passed} / {total} within the bounds")
