@@ -65,9 +65,11 @@ PHYSICAL_XI = (2.7, 1.8, 0.7)
 # faster than its own (at the price of SPOOL_LEAD times its current at high frequency)
 SPOOL_LEAD = 10.0
 # the flow-gain estimate theta^ (the valve's flow over the designer's): its projection
-# bounds and the speed / force-rate scales under which the regressor fades (rad/s; 1/s of
+# bounds (the known range: flow gain x0.8-1.2, supply x0.9-1.1 through the sqrt law; a wider
+# box let joint 2's estimate drift to 0.6 at 600 kg where its loop rang, raising its gain
+# by 1 / 0.6) and the speed / force-rate scales under which the regressor fades (rad/s; 1/s of
 # the actuator's capacity max(A1, A2) P_s)
-FLOW_BOUNDS = (0.6, 1.6)
+FLOW_BOUNDS = (0.75, 1.3)
 FLOW_SPEED_FLOOR = 0.1
 FLOW_RATE_FLOOR = 5.0
 # the estimate reads its error and regressor low-passed at this time constant (s): the force
@@ -119,9 +121,11 @@ def adapt_flow_gain(servo, j, velocity_source, speed, s_force, flow_rate, dt):
     projected onto FLOW_BOUNDS. A velocity source (the motor): its measured ``speed`` against
     the speed asked the step before, e = v - v*, r = v*, floor v0 (theta^ -> theta at the
     rate gamma where the rotor follows its flow). A force-controlled cylinder: the force
-    error s = F_s - F (``s_force``, N) against the flow it asked, e = -k_f s, r = beta u*
-    (``flow_rate``, N/s), floor c = FLOW_RATE_FLOOR max(A1, A2) P_s, k_f = xi / phi the force
-    loop's gain (quasi-statically s = beta u* (1 - theta / theta^) / k_f). Both e and r
+    error s = F_s - F (``s_force``, N), e = -k_f s, against r = ``flow_rate`` (N/s), the
+    force rate of the flow fed forward for the rod's motion, beta y_dot (A1 w1 + A2 w2) (the
+    force loop's own correction, where it rings, left out), floor c = FLOW_RATE_FLOOR
+    max(A1, A2) P_s, k_f = xi / phi the force loop's gain (quasi-statically
+    s = r (1 - theta / theta^) / k_f where the motion's flow dominates). Both e and r
     low-passed at FLOW_FILTER_S (states ``servo.flow_filter``), then
     theta^ += dt gamma theta^ e r / (r^2 + floor^2)."""
     gamma = servo.design.flow_adapt[j]
@@ -197,8 +201,9 @@ def physical_servo_step(servo, target, force, slow, i_f2, theta, theta_dot, dt, 
             fed = blend * slow.rod_speed[j] + (1.0 - blend) \
                 * (slow.reference_speed[j] + lag_left * slow.reference_accel[j])
         u = rate / beta + fed * (a1 * w1 + a2 * w2) + q_leak * (w1 + w2)
-        if not first:
-            adapt_flow_gain(servo, j, source, speed, s_f * f_ref, beta * u, dt)
+        if not first:  # (a cylinder's regressor: the force rate of the motion's flow)
+            adapt_flow_gain(servo, j, source, speed, s_f * f_ref,
+                            beta * fed * (a1 * w1 + a2 * w2), dt)
         servo.asked_speed[j] = slow.rod_speed[j]
         total = inverse_flow(u, p1, p2, w1, w2, valve, j) / servo.flow_estimate[j]
         total = spool_lead(servo, j, total, valve.spool_tau[j], dt, first)

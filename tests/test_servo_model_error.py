@@ -6,6 +6,7 @@ on every joint, no pressure limit hit, at most 1 % of the steps clipped."""
 import numpy as np
 import pytest
 
+from controllers.servo_physical import FLOW_BOUNDS
 from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.params import load_preset
 from hdfrms_mj.tools.model_error import plant_preset, run_model_error, summary
@@ -48,7 +49,8 @@ def test_every_valve_20_percent_weak_at_0kg_tracks_and_the_estimates_find_it():
     estimate = log["servo_flow_gain"]
     assert estimate.shape == log["theta"].shape
     assert abs(estimate[-1, 0] - 0.8) <= 0.2 * 0.8, estimate[-1]
-    assert np.all((estimate[1:] >= 0.6) & (estimate[1:] <= 1.6))  # the projection's bounds
+    low, high = FLOW_BOUNDS  # the projection's bounds
+    assert np.all((estimate[1:] >= low) & (estimate[1:] <= high))
 
 
 @pytest.mark.slow
