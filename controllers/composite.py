@@ -45,11 +45,10 @@ from controllers.servo import (
     PAPER_PHI,
     PAPER_XI,
     design_servo,
-    servo_logs,
     servo_state,
     servo_step,
 )
-from controllers.servo_physical import PHYSICAL_XI, physical_servo_step
+from controllers.servo_physical import PHYSICAL_XI, physical_servo_step, servo_logs
 from controllers.slow_manifold import slow_manifold, slow_step, velocity_source_joints
 from controllers.vibration import (
     NOMINAL_POSE,
@@ -310,9 +309,8 @@ class CompositeController:
         return self._compiled
 
     def extra_log(self, rows: int) -> dict:
-        """The learning's log arrays of ``rows`` rows (``probe_current``,
-        ``critic_residual``; {} without the learning options) and the physical servo's
-        (``servo_flow_gain``), written by the step."""
+        """The log arrays of ``rows`` rows the step writes: the learning's (``probe_current``,
+        ``critic_residual``) and the physical servo's (``servo_flow_gain``), where in use."""
         return {**learning_logs(self.state.learning, rows), **servo_logs(self.state.servo, rows)}
 
     def schedule(self, theta, t: float | None = None) -> bool:

@@ -176,17 +176,3 @@ def servo_step(servo, target, force, pinv_rate, area, dt, first):
             / (c * ap * kqki)
         servo.force_estimate[j] += dt * servo.design.adapt_rate[j] * s_f / t1
 
-
-@njit(cache=True)
-def _set_estimate_log(servo, log):
-    servo.estimate_log = log
-
-
-def servo_logs(servo: ServoState, rows: int) -> dict:
-    """A fresh log of ``rows`` rows written by the physical servo from now on: the run log's
-    ``servo_flow_gain`` (rows, 3), its flow-gain estimates; {} for the paper's servo."""
-    if not servo.physical:
-        return {}
-    log = np.zeros((rows, 3))
-    _set_estimate_log(servo, log)
-    return {"servo_flow_gain": log}

@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from controllers.servo import sliding_surface
@@ -210,3 +211,18 @@ def physical_servo_step(servo, target, force, slow, i_f2, theta, theta_dot, dt, 
         servo.current[j] = total - (slow.current[j] + i_f2[j])
         servo.force_estimate[j] += dt * servo.design.adapt_rate[j] * s_f / t1
     _log_estimates(servo)
+
+
+@njit(cache=True)
+def _set_estimate_log(servo, log):
+    servo.estimate_log = log
+
+
+def servo_logs(servo, rows: int) -> dict:
+    """A fresh log of ``rows`` rows written by the physical servo from now on: the run log's
+    ``servo_flow_gain`` (rows, 3), its flow-gain estimates; {} for the paper's servo."""
+    if not servo.physical:
+        return {}
+    log = np.zeros((rows, 3))
+    _set_estimate_log(servo, log)
+    return {"servo_flow_gain": log}

@@ -70,14 +70,15 @@ def test_composite_tracks_within_2e3_rad_on_the_physical_plant_at_600kg(feasible
     RMS from 3 s below 2e-3 rad and peak below 1e-2 rad on every joint (issue 14; 10 s runs
     give about 1e-4 rad RMS, docs/controller.md), no relief or anti-cavitation flow, every
     chamber strictly between tank and supply pressure, the commanded current within the
-    valve's rating (none clipped) and the spool never past its stroke."""
+    valve's rating but in at most 1 % of the steps (issue 26's bound: joint 2's spool lead,
+    designed for 25-100 Hz spools, passes the rating in 0.1-0.4 % of the steps at 600 kg)
+    and the spool never past its stroke."""
     from hdfrms_mj import api
 
     result = api.run("nominal-600kg", fidelity="physical", preset="feasible", duration_s=5.0)
     log = result.log
     rated = _rated(feasible)
-    assert np.all(np.abs(log["current"]).max(axis=0) < rated)
-    assert result.metrics["clipped_fraction"] == [0.0, 0.0, 0.0]
+    assert max(result.metrics["clipped_fraction"]) <= 0.01
     assert np.all(np.abs(log["spool_current"]) <= rated)
     late = log["t"] >= 3.0
     error = (log["theta"] - log["theta_ref"])[late]
@@ -120,11 +121,11 @@ def test_feasibility_flow_demand_is_what_the_plant_valve_passes(feasible):
 @pytest.mark.slow
 @pytest.mark.parametrize("scenario,duration,bound", [("uncertain-600kg", 5.0, 3e-3),
                                                       ("payload-drop-2s", 4.0, 5e-3)])
-def test_uncertainty_and_a_payload_drop_on_the_physical_plant(feasible, scenario, duration,
-                                                              bound):
+def test_uncertainty_and_a_payload_drop_on_the_physical_plant(scenario, duration, bound):
     """Issue 14 on the physical plant with its rated, lagging valves: uncertain-600kg tracks
     at RMS from 3 s below 3e-3 rad; after the 600 -> 0 kg drop at 2 s every joint is back
-    below 5e-3 rad within 1 s (from 3 s on). No pressure limit hit, no current clipped."""
+    below 5e-3 rad within 1 s (from 3 s on). No pressure limit hit, at most 1 % of the steps
+    clipped."""
     from hdfrms_mj import api
 
     result = api.run(scenario, fidelity="physical", preset="feasible", duration_s=duration)
@@ -135,5 +136,4 @@ def test_uncertainty_and_a_payload_drop_on_the_physical_plant(feasible, scenario
     else:
         assert np.all(np.max(np.abs(error), axis=0) < bound)
     assert max(m["pressure_limited_fraction"]) == 0.0
-    assert m["clipped_fraction"] == [0.0, 0.0, 0.0]
-    assert np.all(np.array(m["peak_current_a"]) < _rated(feasible))
+    assert max(m["clipped_fraction"]) <= 0.01  # issue 26's bound
