@@ -23,11 +23,14 @@ def test_design_and_controllers_import_neither_mujoco_nor_outputs_nor_the_runner
     bad = [m for m in loaded if m.split(".")[0] in ("mujoco", "dm_control")
            or m.startswith(forbidden)]
     assert bad == []
-    # design -> plant is allowed for the geometry (y, J), the link-3 layout and the exact beam
-    # equations (which the plant's model needs for its damping) only
+    # design -> plant is allowed for the geometry (y, J), the link-3 layout, the exact beam
+    # equations (which the plant's model needs for its damping) and the physical valve's laws
+    # with their record (the physical servo inverts the plant's orifice law fed the designer's
+    # numbers, issue 25 item 5) only
     plant = {m for m in loaded if m.startswith("hdfrms_mj.plant.")}
     assert plant <= {"hdfrms_mj.plant.geometry", "hdfrms_mj.plant.layout",
-                     "hdfrms_mj.plant.beam"}
+                     "hdfrms_mj.plant.beam", "hdfrms_mj.plant.hydraulics_physical",
+                     "hdfrms_mj.plant.actuators"}
     assert "hdfrms_mj.design.actuator_model" in loaded and "controllers.composite" in loaded
 
 
@@ -37,7 +40,9 @@ def test_no_design_or_control_module_reads_the_plants_parameter_layout():
     for path in DESIGN_AND_CONTROL + [ROOT / "hdfrms_mj" / "runs" / "amm_plant.py"]:
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom) and node.module == "hdfrms_mj.plant.actuators":
-                offenders += [f"{path.name}: {a.name}" for a in node.names]
+                # the records (ActuatorSet, Fluid) by name, never the packed column indices
+                offenders += [f"{path.name}: {a.name}" for a in node.names
+                              if a.name not in ("ActuatorSet", "Fluid")]
     assert offenders == []
 
 
