@@ -41,9 +41,19 @@ from the paper's servo, each measured (docs/controller.md):
   300-600 kg, and at 280 1/s joint 3's cylinder rings with its first link segment at 1.5 kHz;
 - where the valve's spool lags the current (tau = 1 / (2 pi f_b), the designer's
   ``valve.spool_tau``), the current I above goes through a lead-lag
-  (tau s + 1) / (tau / SPOOL_LEAD s + 1) (:func:`spool_lead`): the spool then follows I
-  through a lag SPOOL_LEAD times faster than its own; without it a 50-100 Hz spool made
-  joint 2's force loop ring at 65 Hz and its valve clip 40-50 % of the steps at 600 kg.
+  (tau_L s + 1) / (tau_L / r s + 1) (:func:`spool_lead`), tau_L = ``lead_tau_scale`` tau
+  and r = ``lead_ratio`` of the servo's design; without it a 50-100 Hz spool made joint 2's
+  force loop ring at 65 Hz and its valve clip 40-50 % of the steps at 600 kg.
+
+Under model error (docs/controller.md, "The servo under model error"): the model is the
+plant's own law (``port_flows``, ``volumes``, ``friction`` of
+:mod:`hdfrms_mj.plant.hydraulics_physical`) read with the designer's numbers (an
+ActuatorSet of the designer's preset), never the plant's; the current is divided by an
+online estimate of each valve's flow gain (:func:`adapt_flow_gain`, projected onto
+FLOW_BOUNDS); the lead is designed per joint for a 25-100 Hz range of spools (the motor at
+the fastest, joint 2 at 1 / 1.41 of the designer's bandwidth); and at the cylinders only a
+share ``speed_blend`` of the measured rod speed is fed forward, the rest from the
+reference's, led by the lag the spool lead leaves.
 """
 
 from __future__ import annotations
@@ -62,9 +72,6 @@ G_FLOOR_PA = 1e4  # the smallest pressure drop the inverse divides by (Pa): a st
 # 270 / 180 / 70 1/s (the paper's 2700-3600 1/s drives the valves into their pressure limits;
 # 280 1/s on joint 3 rings its cylinder and first link segment at 1.5 kHz; docs/controller.md)
 PHYSICAL_XI = (2.7, 1.8, 0.7)
-# the spool lag's compensation: the spool follows the servo through a lag SPOOL_LEAD times
-# faster than its own (at the price of SPOOL_LEAD times its current at high frequency)
-SPOOL_LEAD = 10.0
 # the flow-gain estimate theta^ (the valve's flow over the designer's): its projection
 # bounds (the known range: flow gain x0.8-1.2, supply x0.9-1.1 through the sqrt law; a wider
 # box let joint 2's estimate drift to 0.6 at 600 kg where its loop rang, raising its gain
@@ -101,10 +108,11 @@ def inverse_flow(u, p1, p2, w1, w2, valve, j):
 
 @njit(cache=True)
 def spool_lead(servo, j, current, tau, dt, first):
-    """The current (A) that gives the spool of lag tau (s) the position ``current`` through
-    the faster lag tau / SPOOL_LEAD: I = z + tau dz/dt, z the spool's target low-passed at
-    tau / SPOOL_LEAD (the state ``servo.spool_lead[j]``, exact over the step), a lead-lag
-    (tau s + 1) / (tau / SPOOL_LEAD s + 1). tau = 0 (no lag): ``current`` itself."""
+    """The current (A) that gives the spool of lag tau_L = ``lead_tau_scale[j]`` tau (s) the
+    position ``current`` through the faster lag tau_L / r, r = ``lead_ratio``:
+    I = z + tau_L dz/dt, z the spool's target low-passed at tau_L / r (the state
+    ``servo.spool_lead[j]``, exact over the step), a lead-lag (tau_L s + 1) / (tau_L / r s +
+    1). tau = 0 (no lag): ``current`` itself."""
     if tau <= 0.0:
         return current
     tau = tau * servo.design.lead_tau_scale[j]
