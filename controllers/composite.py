@@ -42,7 +42,7 @@ from controllers.critic_start import learning_active, learning_setup
 from controllers.measurement import Measurement, SinusoidReference, reference_state, reference_step
 from controllers.records import Record, RecordType, define_record
 from controllers.servo import design_servo, servo_state, servo_step
-from controllers.servo_physical import physical_servo_step
+from controllers.servo_physical import physical_servo_step, servo_logs
 from controllers.slow_manifold import slow_manifold, slow_step, velocity_source_joints
 from controllers.vibration import (
     NOMINAL_POSE,
@@ -54,7 +54,7 @@ from controllers.vibration import (
     vibration_state,
     vibration_step,
 )
-from hdfrms_mj.design.actuator_model import actuator_model, valve_model
+from hdfrms_mj.design.actuator_model import actuator_model, designer_valves
 from hdfrms_mj.design.amm import AssumedModeModel
 from hdfrms_mj.design.decomposition import fast_subsystem
 from hdfrms_mj.design.modal import ModalEstimator
@@ -188,7 +188,7 @@ class CompositeController:
         if cfg.servo not in ("paper", "physical"):
             raise HdfrmsError(f"servo '{cfg.servo}' must be 'paper' or 'physical'")
         # the physical servo reads the chamber pressures (Measurement.chamber_pressures)
-        self.valve = valve_model(preset) if cfg.servo == "physical" else None
+        self.valve = designer_valves(preset) if cfg.servo == "physical" else None
         self.rigid = rigid_parameters(preset, payload_kg)
         self.critic = design_critic(cfg.omega, w0=cfg.w0, alpha=cfg.alpha,
                                     cross_units=learning_active(cfg))
@@ -259,9 +259,9 @@ class CompositeController:
         return self._compiled
 
     def extra_log(self, rows: int) -> dict:
-        """The learning's log arrays of ``rows`` rows (``probe_current``,
-        ``critic_residual``), written by the step; {} without the learning options."""
-        return learning_logs(self.state.learning, rows)
+        """The log arrays of ``rows`` rows the step writes: the learning's (``probe_current``,
+        ``critic_residual``) and the physical servo's (``servo_flow_gain``), where in use."""
+        return {**learning_logs(self.state.learning, rows), **servo_logs(self.state.servo, rows)}
 
     def schedule(self, theta, t: float | None = None) -> bool:
         """Redesign the vibration gains at the measured pose theta (rad), at time t (s;
