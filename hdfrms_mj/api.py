@@ -250,7 +250,7 @@ def compare_switching(base: RunResult | str | os.PathLike | Scenario, *,
 def study(scenario: str | os.PathLike | Scenario, *, compare_amm: bool = False,
           compare_switching: bool = False, out_dir: str | os.PathLike | None = None,
           video: bool = False, exaggeration: float = 1.0, progress: Progress | None = None,
-          **run_kwargs) -> RunResult:
+          overwrite: bool = False, **run_kwargs) -> RunResult:
     """A run and every comparison that applies, saved to ``out_dir`` if given: what
     ``hdfrms run`` (and ``hdfrms demo``) does.
 
@@ -265,8 +265,9 @@ def study(scenario: str | os.PathLike | Scenario, *, compare_amm: bool = False,
     out_dir : path, optional
         Checked (created if needed) before anything runs; the run and its comparisons are
         saved there (:meth:`RunResult.save`).
-    video, exaggeration
-        For :meth:`RunResult.save`.
+    video, exaggeration, overwrite
+        For :meth:`RunResult.save` (a folder that is not empty is refused before the run
+        unless ``overwrite``).
     progress : callable, optional
 
     Returns
@@ -282,7 +283,7 @@ def study(scenario: str | os.PathLike | Scenario, *, compare_amm: bool = False,
     _check_plant(s, run_kwargs.get("plant", "mujoco"), compare_amm)
     exaggeration = inputs.exaggeration(exaggeration)
     if out_dir is not None:  # every file it may write, checked before the run
-        check_output_dir(out_dir, run_file_names(video, COMPARISON_FILES))
+        check_output_dir(out_dir, run_file_names(video, COMPARISON_FILES), overwrite)
     result = run(s, progress=progress, **run_kwargs)
     if compare_amm:
         result.comparisons.append(amm_comparison(result, progress))
@@ -291,25 +292,33 @@ def study(scenario: str | os.PathLike | Scenario, *, compare_amm: bool = False,
     if compare_switching and result.metrics["controller"] != "pid":
         result.comparisons.append(switching_comparison(result, progress))
     if out_dir is not None:
-        result.save(out_dir, video=video, exaggeration=exaggeration, progress=progress)
+        result.save(out_dir, video=video, exaggeration=exaggeration, progress=progress,
+                    overwrite=overwrite)
     return result
 
 
 def learning_study(scenario: str | os.PathLike | Scenario = "adp-learning", *,
                    payload_kg: float | None = None, duration_s: float | None = None,
                    out_dir: str | os.PathLike | None = None,
-                   progress: Progress | None = None) -> dict:
+                   progress: Progress | None = None, overwrite: bool = False) -> dict:
     """The critic's learning study (:mod:`hdfrms_mj.runs.learning`): learning, frozen,
     optimal start and the paper's gradient law; with ``out_dir``, its figures and
-    learning_metrics.json (:mod:`hdfrms_mj.outputs.learning_plots`)."""
+    learning_metrics.json (:mod:`hdfrms_mj.outputs.learning_plots`; a folder that is not
+    empty is refused before the runs unless ``overwrite``); their paths in ``["files"]``."""
     from hdfrms_mj.runs.learning import learning_study as study_runs
+
+    if out_dir is not None:
+        from hdfrms_mj.outputs.files import check_output_dir
+        from hdfrms_mj.outputs.learning_plots import LEARNING_FILES
+
+        check_output_dir(out_dir, LEARNING_FILES, overwrite)
 
     result = study_runs(scenario, payload_kg=payload_kg, duration_s=duration_s,
                         progress=progress)
     if out_dir is not None:
         from hdfrms_mj.outputs.learning_plots import write_learning_outputs
 
-        write_learning_outputs(result, out_dir)
+        result["files"] = write_learning_outputs(result, out_dir, overwrite)
     return result
 
 

@@ -73,7 +73,7 @@ json_file, xml_file, mp4_file = _output(".json"), _output(".xml"), _output(".mp4
 def output_dir(text: str) -> Path:
     """An output folder: existing or creatable, nothing but a folder (created at the end)."""
     try:
-        return check_output_dir(text)
+        return check_output_dir(text, contents=False)  # checked when the command runs
     except HdfrmsError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
@@ -88,3 +88,19 @@ def choice(values):
 
     parse.__name__ = "a choice"
     return parse
+
+
+# the commands with an output folder, and its option: each takes --overwrite
+OUTPUT_FOLDERS = {"run": "--out", "demo": "--out", "learning": "--out", "rig": "--out",
+                  "validate": "--report", "baselines": "--out", "sweep": "--out"}
+
+
+def add_output_options(subparsers) -> None:
+    """``--overwrite`` on every command of :data:`OUTPUT_FOLDERS` (the CLI's subparsers); the
+    command line runs the command inside :func:`hdfrms_mj.outputs.files.overwriting`."""
+    for name, option in OUTPUT_FOLDERS.items():
+        subparsers.choices[name].add_argument(
+            "--overwrite", action="store_true",
+            help=f"write into a {option} folder that is not empty: everything in it is "
+                 "removed when the new files are in place (without it such a folder is "
+                 "refused)" + ("; with --resume it is refused" if name == "sweep" else ""))

@@ -15,6 +15,7 @@ import sys
 
 from hdfrms_mj import inputs
 from hdfrms_mj.arguments import (
+    add_output_options,
     duration,
     exaggeration,
     json_file,
@@ -31,12 +32,13 @@ from hdfrms_mj.arguments import (
 )
 from hdfrms_mj.baselines_cli import TASKS, add_baselines_parser
 from hdfrms_mj.errors import HdfrmsError
-from hdfrms_mj.outputs.files import check_output_dir
+from hdfrms_mj.outputs.files import check_output_dir, own_folder
 from hdfrms_mj.outputs.progress import ProgressBars
 
 CONTROLLERS = ("composite", "asmc", "pid")
 FIDELITIES = ("paper", "physical")
 PLANTS = ("mujoco", "amm")
+DEMO_OUT = "videos/demo"
 
 
 # -- printing --------------------------------------------------------------------------------
@@ -50,7 +52,13 @@ def _print_run(result) -> None:
     s, m = result.scenario, result.metrics
     print(f"{s.name}: controller {m['controller']}, {s.preset} preset, {s.fidelity} fidelity")
     print(metrics_text(m, s.fidelity))
-    print("wrote " + ", ".join(str(p) for p in result.files))
+    _print_written(result.files)
+
+
+def _print_written(paths) -> None:
+    """The last line of a command that wrote files: which (nothing printed for none)."""
+    if paths:
+        print("wrote " + ", ".join(str(p) for p in paths))
 
 
 # -- commands --------------------------------------------------------------------------------
@@ -88,14 +96,19 @@ def cmd_run(args) -> int:
 def cmd_demo(args) -> int:
     """The headline run: uncertain-600kg, video, sat against sgn."""
     from hdfrms_mj import api
+    from hdfrms_mj.runs.results import run_file_names
 
     print("demo: scenario uncertain-600kg (composite control, 600 kg, uncertainties), then "
           "the same run with sgn switching for currents_sat_vs_sgn.png, then video.mp4",
           flush=True)
+    # a re-run into the default folder replaces a previous demo's files (nothing else there)
+    again = own_folder(args.out, DEMO_OUT, run_file_names(True, ["currents_sat_vs_sgn.png"]))
+    if again:
+        print(f"demo: replacing the previous demo's files in {args.out}", flush=True)
     with ProgressBars() as bars:
         result = api.study("uncertain-600kg", compare_switching=True, out_dir=args.out,
                            video=True, exaggeration=args.exaggeration, progress=bars,
-                           duration_s=args.duration)
+                           duration_s=args.duration, overwrite=again)
     _print_run(result)
     return 0
 
@@ -120,7 +133,7 @@ def cmd_table4(args) -> int:
                            duration_s=args.duration)
     print(table4_text(table.as_dict()))
     if args.json:
-        table.save(args.json)
+        _print_written([table.save(args.json)])
     return 0
 
 
@@ -194,26 +207,28 @@ def cmd_feasibility(args) -> int:
     report = feasibility(load_preset(args.preset), args.payload)
     print("\n".join(report_lines(report)))
     if args.json:
-        write_json(args.json, report.as_dict())
+        _print_written([write_json(args.json, report.as_dict())])
     return 0
 
 
 def cmd_validate(args) -> int:
     """MuJoCo chain against the assumed-mode model and exact beam theory."""
-    from hdfrms_mj.outputs.files import ensure_writable_dir, write_json
+    from hdfrms_mj.outputs.files import write_json
     from hdfrms_mj.params import load_preset
     from hdfrms_mj.tools import validate
 
     preset = load_preset(args.preset)
     if args.report:
-        ensure_writable_dir(args.report)
+        check_output_dir(args.report)  # new or empty (or --overwrite), before the work
     result = validate.run(preset, args.report, progress=lambda msg: print(f"  {msg}",
                                                                           flush=True))
-    from hdfrms_mj.outputs.validation_report import summary_markdown
+    from hdfrms_mj.outputs.validation_report import REPORT_FILES, summary_markdown
 
     print(summary_markdown(result))
+    written = [args.report / name for name in REPORT_FILES] if args.report else []
     if args.json:
-        write_json(args.json, result)
+        written.append(write_json(args.json, result))
+    _print_written(written)
     return 0
 
 
@@ -365,8 +380,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="the headline run: 600 kg, uncertainty, composite control")
     _run_options(p, with_scenario=False)
-    p.add_argument("--out", type=output_dir, default="videos/demo",
-                   help="output folder (default videos/demo)")
+    p.add_argument("--out", type=output_dir, default=DEMO_OUT,
+                   help=f"output folder (default {DEMO_OUT}, where a re-run replaces the "
+                        "previous demo's files)")
     p.add_argument("--duration", type=duration,
                    help="simulated seconds (default the scenario's 10; shorter for a quick look)")
     p.set_defaults(func=cmd_demo)
@@ -432,6 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", type=json_file, help="write the records as JSON to this file")
     p.add_argument("--report", type=output_dir, help="folder for plots and a Markdown summary")
     p.set_defaults(func=cmd_validate)
+    add_output_options(sub)
     return parser
 
 
@@ -445,8 +462,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     from hdfrms_mj.mujoco_warnings import collected
+    from hdfrms_mj.outputs.files import overwriting
 
-    with collected() as warned:  # MuJoCo's warnings join the one line, not printed raw
+    # MuJoCo's warnings join the one line, not printed raw; --overwrite for this command
+    with collected() as warned, overwriting(getattr(args, "overwrite", False)):
         try:
             code = int(args.func(args) or 0)
         except HdfrmsError as exc:

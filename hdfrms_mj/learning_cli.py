@@ -3,8 +3,6 @@ command-line side of :func:`hdfrms_mj.api.learning_study`; registered by hdfrms_
 
 from __future__ import annotations
 
-import json
-
 from hdfrms_mj.arguments import output_dir, payload_kg, positive
 
 
@@ -29,20 +27,25 @@ def cmd_learning(args) -> int:
 
     scenario = api.configure(args.scenario, fidelity=args.fidelity, preset=args.preset)
     if args.starts:
-        from hdfrms_mj.outputs.files import output_folder, write_json
+        from hdfrms_mj.outputs.files import check_output_dir, output_folder, write_json
         from hdfrms_mj.runs.learning import parse_starts, start_sweep
 
         starts = parse_starts(args.starts)
+        check_output_dir(args.out, ["starts.json"])  # new or empty (or --overwrite), first
         found = start_sweep(scenario, starts, payload_kg=args.payload,
                             duration_s=args.duration)
         with output_folder(args.out, ["starts.json"]) as out:
-            write_json(out / "starts.json", found)
+            written = write_json(out / "starts.json", found)
         for start, m in found.items():
             print(start, m.get("diverged") or f"weight error {m['weight_error_start']:.3f} -> "
                   f"{m['weight_error_end']:.2e}, drift {m['weight_error_drift_last_5s']:.1e}"
                   f"{'' if m['converged'] else ' (not converged)'}")
+        print(f"wrote {written}")
         return 0
     study = api.learning_study(scenario, payload_kg=args.payload,
                                duration_s=args.duration, out_dir=args.out)
-    print(json.dumps(study["metrics"], indent=1))
+    from hdfrms_mj.outputs.reports import learning_text
+
+    print(learning_text(study))
+    print("wrote " + ", ".join(str(p) for p in study["files"]))
     return 0

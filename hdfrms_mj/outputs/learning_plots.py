@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hdfrms_mj.outputs.files import atomic_write, write_json
+from hdfrms_mj.outputs.files import atomic_write, output_folder, write_json
 
 
 def _plt():
@@ -26,15 +26,24 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def plot_weights(log, optimum, path: Path) -> Path:
-    """w_k(t) (solid) and w*_k (dashed, the same colour)."""
+def plot_weights(log, optimum, path: Path, units=None) -> Path:
+    """w_k(t) (solid) and w*_k (dashed, the same colour); the units that do not learn
+    (``units`` False: joint 1's, run as a velocity source) thin and marked frozen in the
+    legend and the title."""
     fig, ax = _plt().subplots(figsize=(8, 4))
+    learns = np.ones(8, bool) if units is None else np.asarray(units, bool)
     for k in range(8):
-        line, = ax.plot(log["t"], log["critic_weights"][:, k], label=f"w{k + 1}")
+        frozen = not learns[k]
+        line, = ax.plot(log["t"], log["critic_weights"][:, k], lw=0.8 if frozen else 1.5,
+                        ls=":" if frozen else "-",
+                        label=f"w{k + 1}" + (" (frozen)" if frozen else ""))
         ax.axhline(optimum[k], ls="--", color=line.get_color(), lw=0.8)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("critic weight (-)")
-    ax.set_title("critic weights (dashed: the optimum w*)")
+    frozen = [f"w{k + 1}" for k in range(8) if not learns[k]]
+    ax.set_title("critic weights (dashed: the optimum w*)" + (
+        f"; {', '.join(frozen)} frozen at their start (joint 1 is a velocity source: nothing "
+        "to learn), not counted in the weight error" if frozen else ""), fontsize=9)
     ax.legend(ncol=4, fontsize=7)
     return _save(fig, path)
 
@@ -70,16 +79,21 @@ def plot_tracking_errors(logs: dict, path: Path) -> Path:
     return _save(fig, path)
 
 
-def write_learning_outputs(study: dict, folder) -> list[Path]:
-    """weights.png, residual.png, tracking_errors.png and learning_metrics.json."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+LEARNING_FILES = ("weights.png", "residual.png", "tracking_errors.png",
+                  "learning_metrics.json")
+
+
+def write_learning_outputs(study: dict, folder, overwrite: bool = False) -> list[Path]:
+    """weights.png, residual.png, tracking_errors.png and learning_metrics.json, into a new
+    or empty ``folder`` (or, with ``overwrite``, in place of what it holds)."""
     logs = study["logs"]
     out = []
-    if "learning" in logs:
-        out.append(plot_weights(logs["learning"], study["optimum"], folder / "weights.png"))
-    out.append(plot_residual(logs, folder / "residual.png"))
-    out.append(plot_tracking_errors(logs, folder / "tracking_errors.png"))
-    summary = {k: v for k, v in study.items() if k != "logs"}
-    out.append(write_json(folder / "learning_metrics.json", summary))
+    with output_folder(folder, LEARNING_FILES, overwrite) as folder:
+        if "learning" in logs:
+            out.append(plot_weights(logs["learning"], study["optimum"], folder / "weights.png",
+                                    study.get("units")))
+        out.append(plot_residual(logs, folder / "residual.png"))
+        out.append(plot_tracking_errors(logs, folder / "tracking_errors.png"))
+        summary = {k: v for k, v in study.items() if k not in ("logs", "files")}
+        out.append(write_json(folder / "learning_metrics.json", summary))
     return out

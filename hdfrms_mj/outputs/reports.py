@@ -78,3 +78,29 @@ def table4_text(table: dict) -> str:
         lines.extend(_physical_lines(ours[case]))
     lines.append("\n" + TABLE4_NOTE)
     return "\n".join(lines)
+
+
+def _learning_line(name: str, m: dict) -> str:
+    if "diverged" in m:
+        return f"  {name:<9} diverged: {m['diverged']}"
+    rms = " / ".join(f"{v:.2e}" for v in m["tracking_rms_last_5s_rad"])
+    if m.get("learns_nothing"):
+        return f"  {name:<9} nothing to learn; tracking RMS last 5 s {rms} rad"
+    return (f"  {name:<9} weight error {m['weight_error_start']:.3f} -> "
+            f"{m['weight_error_end']:.2e}{'' if m['converged'] else ' (not converged)'}, "
+            f"residual/cost {m['residual_to_cost_last_5s']:.2e}, tracking RMS last 5 s "
+            f"{rms} rad")
+
+
+def learning_text(study: dict) -> str:
+    """What ``hdfrms learning`` prints: the scenario, which weights learn, and per run
+    (learning, frozen, optimal start, gradient law) its weight error, residual and tracking
+    (everything is in learning_metrics.json)."""
+    units = study.get("units") or [True] * 8
+    frozen = [f"w{k + 1}" for k, u in enumerate(units) if not u]
+    lines = [f"learning study {study['scenario']} ({study['payload_kg']:g} kg): the weight "
+             "error ||w - w*|| / ||w*|| over the weights that learn"
+             + (f" ({', '.join(frozen)} stay frozen: joint 1 is a velocity source)"
+                if frozen else "")]
+    lines += [_learning_line(name, m) for name, m in study["metrics"].items()]
+    return "\n".join(lines)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hdfrms_mj.outputs.files import atomic_write, ensure_writable_dir, write_text
+from hdfrms_mj.outputs.files import atomic_write, output_folder, write_text
 
 
 def _plt():
@@ -132,8 +132,11 @@ def summary_markdown(result: dict) -> str:
     return "\n".join(lines)
 
 
+REPORT_FILES = ("frequency_error.png", "responses.png", "summary.md")
+
+
 def write_report(folder, result: dict, responses) -> None:
-    folder = ensure_writable_dir(folder)
-    plot_frequency_error(result["frequencies"], folder / "frequency_error.png")
-    plot_responses(responses, folder / "responses.png")
-    write_text(folder / "summary.md", summary_markdown(result))
+    with output_folder(folder, REPORT_FILES) as folder:
+        plot_frequency_error(result["frequencies"], folder / "frequency_error.png")
+        plot_responses(responses, folder / "responses.png")
+        write_text(folder / "summary.md", summary_markdown(result))

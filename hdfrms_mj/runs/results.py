@@ -89,7 +89,7 @@ class RunResult:
 
     def save(self, out_dir: str | os.PathLike, video: bool = False,
              exaggeration: float = 1.0, comparisons: list[Comparison] | None = None,
-             progress: Progress | None = None) -> list[Path]:
+             progress: Progress | None = None, overwrite: bool = False) -> list[Path]:
         """Write ``metrics.json`` (with the comparisons' entries), ``log.npz``, the four
         run plots, each comparison's plot and, with ``video``, ``video.mp4`` (link-3
         deflection times ``exaggeration``) into ``out_dir`` (created if needed).
@@ -97,7 +97,8 @@ class RunResult:
         Returns the paths written (also kept in ``.files``); ``comparisons`` defaults to
         ``.comparisons``; ``progress("render", t_s, total_s)`` while the video is written.
         Every file is checked before the first is written, and a failure removes what this
-        call wrote (and the folder, if it made it).
+        call wrote (and the folder, if it made it). A folder that is not empty is refused
+        unless ``overwrite``: then what was in it is removed as the new files go in.
         """
         from hdfrms_mj.outputs.files import output_folder, write_json
         from hdfrms_mj.outputs.plots import write_run_plots
@@ -105,7 +106,7 @@ class RunResult:
 
         comparisons = self.comparisons if comparisons is None else list(comparisons)
         names = run_file_names(video, [c.file_name for c in comparisons])
-        with output_folder(out_dir, names) as out:
+        with output_folder(out_dir, names, overwrite) as out:
             metrics = dict(self.metrics)
             for c in comparisons:
                 metrics[c.name] = c.metrics

@@ -17,20 +17,20 @@ error sqrt(mean_t mean_j (theta_d - theta)^2) (rad; track tasks), peak |P_L| (MP
 
 from __future__ import annotations
 
-import json
 import platform
 from importlib import metadata
-from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from hdfrms_mj.errors import HdfrmsError
+from hdfrms_mj.outputs.files import check_output_dir, output_folder, write_json, write_text
 from hdfrms_mj.suite import rl
 from hdfrms_mj.suite.composite_policy import CompositePolicy
 from hdfrms_mj.suite.policies import PIDPolicy
 
 POLICIES = ("random", "pid", "composite")
+BASELINE_FILES = ("baselines.json", "baselines.md")
 TRACKING = ("pid", "composite")  # policies that follow the track tasks' reference
 
 
@@ -129,6 +129,8 @@ def run(task: str = "track", seeds: int = 5, out=None, policies=None, steps: int
     episodes, training ones included (smoke tests). Writes baselines.json and baselines.md
     to ``out``."""
     agent_seeds = seeds if agent_seeds is None else agent_seeds
+    if out is not None:  # new or empty (or --overwrite), before the episodes
+        check_output_dir(out, BASELINE_FILES)
     results = {"task": task, "seeds": seeds, "versions": versions(), "policies": {}}
     if policies is None:
         policies = [*POLICIES, "sac"] if steps > 0 else list(POLICIES)
@@ -152,15 +154,18 @@ def run(task: str = "track", seeds: int = 5, out=None, policies=None, steps: int
     for row in results["policies"].values():
         row["return_mean_ci"] = bootstrap_ci([e["return"] for e in row["episodes"]])
     if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "baselines.json").write_text(json.dumps(results, indent=2) + "\n")
-        (out / "baselines.md").write_text(table(results))
+        with output_folder(out, BASELINE_FILES) as folder:
+            files = [write_json(folder / "baselines.json", results),
+                     write_text(folder / "baselines.md", table(results))]
+        results["files"] = [str(p) for p in files]
     return results
 
 
 def report(task: str = "track", seeds: int = 5, out=None, steps: int = 0, policies=None,
            agent_seeds=None) -> int:
     """``hdfrms baselines``: run, print the table."""
-    print(table(run(task, seeds, out, policies, steps, agent_seeds=agent_seeds)), end="")
+    results = run(task, seeds, out, policies, steps, agent_seeds=agent_seeds)
+    print(table(results), end="")
+    if results.get("files"):
+        print("wrote " + ", ".join(str(p) for p in results["files"]))
     return 0

@@ -17,7 +17,14 @@ import os
 from pathlib import Path
 
 from hdfrms_mj.errors import HdfrmsError
-from hdfrms_mj.outputs.files import write_json, write_text
+from hdfrms_mj.outputs.files import (
+    check_output_dir,
+    folder_entries,
+    overwrite_requested,
+    remove_entries,
+    write_json,
+    write_text,
+)
 
 RUNS = "runs"
 META = "sweep.json"
@@ -61,13 +68,25 @@ def _writable_ancestor(path: Path) -> None:
 
 
 def check_out(out: str | Path, fingerprint: str, resume: bool) -> set[int]:
-    """Check, writing nothing, that ``out`` can take this sweep; return the runs done."""
+    """Check, writing nothing, that ``out`` can take this sweep; return the runs done.
+
+    Without ``resume`` the folder must be new or empty, or the command line said
+    ``--overwrite`` (then :func:`start` empties it); ``--resume`` goes on with the sweep
+    there and excludes ``--overwrite``."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise HdfrmsError(f"output folder {out} is a file")
     _writable_ancestor(out)
+    if overwrite_requested():
+        if resume:
+            raise HdfrmsError("--resume goes on with the sweep in --out, --overwrite replaces "
+                              "it: give one of them")
+        check_output_dir(out, overwrite=True)  # not the working or home folder
+        return set()
     meta = out / META
     if not meta.exists():
+        if not resume and folder_entries(out):
+            check_output_dir(out)  # refused: not empty
         if (out / RUNS).exists():
             raise HdfrmsError(f"output folder {out} has a runs/ folder but no {META}: "
                               f"choose another --out")
@@ -80,8 +99,8 @@ def check_out(out: str | Path, fingerprint: str, resume: bool) -> set[int]:
     done = done_ids(out)
     if not resume:
         raise HdfrmsError(f"output folder {out} already holds sweep '{name}' ({len(done)} of "
-                          f"{known.get('runs', '?')} runs done): add --resume to go on, or "
-                          f"choose another --out")
+                          f"{known.get('runs', '?')} runs done): add --resume to go on, "
+                          f"--overwrite to start again, or choose another --out")
     if theirs != fingerprint:
         raise HdfrmsError(f"output folder {out} holds a different sweep ('{name}'): --resume "
                           f"needs the same sweep file")
@@ -89,8 +108,12 @@ def check_out(out: str | Path, fingerprint: str, resume: bool) -> set[int]:
 
 
 def start(out: str | Path, meta: dict) -> Path:
-    """Create ``out`` and ``out/runs``, drop stale temporary files, write ``sweep.json``."""
+    """Create ``out`` and ``out/runs``, drop stale temporary files, write ``sweep.json``;
+    with ``--overwrite``, first remove everything an earlier run left in ``out`` (a sweep's
+    rows arrive one at a time, so they cannot wait to be renamed in at the end)."""
     out = Path(out)
+    if overwrite_requested() and out.is_dir():
+        remove_entries(out, folder_entries(out))
     try:
         (out / RUNS).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
