@@ -104,3 +104,22 @@ def add_output_options(subparsers) -> None:
             help=f"write into a {option} folder that is not empty: everything in it is "
                  "removed when the new files are in place (without it such a folder is "
                  "refused)" + ("; with --resume it is refused" if name == "sweep" else ""))
+
+
+def add_warmup_parser(subparsers) -> None:
+    """Register ``hdfrms warmup`` (:mod:`hdfrms_mj.warmup`)."""
+    p = subparsers.add_parser("warmup", help="compile every numba kernel now (about a minute "
+                              "the first time; cached after)")
+    p.set_defaults(func=_cmd_warmup)
+
+
+def _cmd_warmup(args) -> int:
+    from hdfrms_mj.outputs.progress import cache_location
+    from hdfrms_mj.warmup import PATHS, warmup
+
+    del args
+    print(f"warmup: {len(PATHS)} paths, each run for a moment (numba's cache: "
+          f"{cache_location()})", flush=True)
+    seconds = warmup(lambda line: print(line, flush=True))
+    print(f"warmup: every kernel compiled or loaded from the cache in {seconds:.1f} s")
+    return 0

@@ -16,6 +16,7 @@ import sys
 from hdfrms_mj import inputs
 from hdfrms_mj.arguments import (
     add_output_options,
+    add_warmup_parser,
     duration,
     exaggeration,
     json_file,
@@ -39,6 +40,7 @@ CONTROLLERS = ("composite", "asmc", "pid")
 FIDELITIES = ("paper", "physical")
 PLANTS = ("mujoco", "amm")
 DEMO_OUT = "videos/demo"
+CLOSED_LOOP = ("run", "demo", "learning", "table4", "bench", "baselines", "warmup")
 
 
 # -- printing --------------------------------------------------------------------------------
@@ -448,6 +450,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", type=json_file, help="write the records as JSON to this file")
     p.add_argument("--report", type=output_dir, help="folder for plots and a Markdown summary")
     p.set_defaults(func=cmd_validate)
+    add_warmup_parser(sub)
     add_output_options(sub)
     return parser
 
@@ -463,6 +466,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     from hdfrms_mj.mujoco_warnings import collected
     from hdfrms_mj.outputs.files import overwriting
+    from hdfrms_mj.outputs.progress import announce_compiles
+
+    if args.command not in ("scenarios", "view"):  # those compile nothing
+        announce_compiles(args.command in CLOSED_LOOP)  # one line when numba compiles
 
     # MuJoCo's warnings join the one line, not printed raw; --overwrite for this command
     with collected() as warned, overwriting(getattr(args, "overwrite", False)):

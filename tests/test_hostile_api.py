@@ -97,8 +97,8 @@ def test_a_failure_while_saving_removes_what_the_run_wrote(tmp_path, monkeypatch
     assert not (tmp_path / "new").exists()
     (tmp_path / "old").mkdir()
     (tmp_path / "old" / "notes.txt").write_text("mine")
-    with pytest.raises(HdfrmsError, match="disk full"):
-        result.save(tmp_path / "old")
+    with pytest.raises(HdfrmsError, match="disk full"):  # replacing: the old files stay
+        result.save(tmp_path / "old", overwrite=True)
     assert [p.name for p in (tmp_path / "old").iterdir()] == ["notes.txt"]
 
 

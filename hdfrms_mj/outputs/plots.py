@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from hdfrms_mj.outputs.files import atomic_write
 from hdfrms_mj.runs import run_log_schema
 
@@ -73,6 +75,21 @@ def plot_currents(log, path):
     _save(fig, path)
 
 
+def weights_title(weights) -> str:
+    """What critic_weights.png shows: the critic's weights, and whether they moved."""
+    w = np.asarray(weights)
+    if not np.any(w):
+        return "critic weights: this controller has no ADP critic (all zero)"
+    still = np.ptp(w, axis=0) == 0
+    if still.all():
+        return ("critic weights w1-w8: frozen in this run (the critic does not learn here: "
+                "its weights stay at their start, the LQR optimum by default; hdfrms "
+                "learning shows it learning)")
+    frozen = [f"w{k + 1}" for k in np.flatnonzero(still)]
+    return ("critic weights w1-w8, learning online" + (f" ({', '.join(frozen)} frozen)"
+                                                      if frozen else ""))
+
+
 def plot_weights(log, path):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(9, 4))
@@ -80,6 +97,7 @@ def plot_weights(log, path):
         ax.plot(log["t"], log["critic_weights"][:, k], label=f"w{k + 1}")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("critic weight (-)")
+    ax.set_title(weights_title(log["critic_weights"]), fontsize=9)
     ax.legend(fontsize=7, ncol=4)
     fig.tight_layout()
     _save(fig, path)
@@ -136,5 +154,26 @@ def plot_switching(sat_log, sgn_log, path, window=(4.0, 4.5)):
     axes[0, 1].set_title(f"zoom {window[0]:g}-{window[1]:g} s")
     axes[2, 0].set_xlabel("t (s)")
     axes[2, 1].set_xlabel("t (s)")
+    fig.suptitle(switching_title(sat_log, sgn_log), fontsize=9)
     fig.tight_layout()
     _save(fig, path)
+
+
+def switching_title(sat_log, sgn_log) -> str:
+    """What currents_sat_vs_sgn.png shows: each joint's high-frequency current (RMS of the
+    current minus its 20 ms mean) under sat and sgn, and the joints where sat chatters as
+    much as sgn (above half of sgn's: joint 3 in the demo, whose force error leaves the
+    boundary layer phi, so that sat switches as sgn does; README)."""
+    from hdfrms_mj.runs.execute import high_frequency_current
+
+    sat, sgn = high_frequency_current(sat_log), high_frequency_current(sgn_log)
+    rows = ", ".join(f"joint {j + 1} {1e3 * a:.0f} / {1e3 * b:.0f}"
+                     for j, (a, b) in enumerate(zip(sat, sgn, strict=True)))
+    both = [j + 1 for j in range(3) if sgn[j] > 0 and sat[j] > 0.5 * sgn[j]]
+    note = ""
+    if both:
+        names = " and ".join(f"joint {j}" for j in both)
+        note = (f"\n{names}: sat chatters too, its force error leaving the servo's boundary "
+                "layer (phi, 0.01 by default), where sat switches as sgn does")
+    return (f"valve currents, sat against sgn (paper Figure 11); high-frequency current "
+            f"sat / sgn (mA): {rows}{note}")
