@@ -206,7 +206,9 @@ def test_the_plots_say_what_they_show():
     from hdfrms_mj.outputs.plots import switching_title, weights_title
 
     w = np.ones((5, 8))
-    assert "frozen in this run" in weights_title(w)
+    assert "frozen in this run (they stay at their start)" in weights_title(w)
+    w[-1, 4] += 3e-7  # the demo's: the paper's gradient law barely moves them
+    assert "frozen in this run (they move by at most 3.0e-07" in weights_title(w)
     assert "no ADP critic" in weights_title(np.zeros((5, 8)))
     w[:, 2:] = np.arange(5)[:, None]
     assert weights_title(w).endswith("learning online (w1, w2 frozen)")

@@ -75,17 +75,23 @@ def plot_currents(log, path):
     _save(fig, path)
 
 
+FROZEN_CHANGE = 1e-3  # below this largest relative change from its start a critic is frozen
+
+
 def weights_title(weights) -> str:
-    """What critic_weights.png shows: the critic's weights, and whether they moved."""
+    """What critic_weights.png shows: the critic's weights, and whether they learned (the
+    largest change from the start, over the largest start weight)."""
     w = np.asarray(weights)
     if not np.any(w):
         return "critic weights: this controller has no ADP critic (all zero)"
-    still = np.ptp(w, axis=0) == 0
-    if still.all():
-        return ("critic weights w1-w8: frozen in this run (the critic does not learn here: "
-                "its weights stay at their start, the LQR optimum by default; hdfrms "
-                "learning shows it learning)")
-    frozen = [f"w{k + 1}" for k in np.flatnonzero(still)]
+    change = np.abs(w - w[0]).max(axis=0) / np.abs(w[0]).max()
+    if change.max() < FROZEN_CHANGE:
+        moved = "stay at their start" if not change.any() else (
+            f"move by at most {change.max():.1e} of their size from their start")
+        return (f"critic weights w1-w8: frozen in this run (they {moved}); the critic learns "
+                "with a learning option (--critic-init, --critic-law, --learning-rate) and in "
+                "hdfrms learning")
+    frozen = [f"w{k + 1}" for k in np.flatnonzero(change == 0)]
     return ("critic weights w1-w8, learning online" + (f" ({', '.join(frozen)} frozen)"
                                                       if frozen else ""))
 
