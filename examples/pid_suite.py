@@ -10,11 +10,10 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import imageio_ffmpeg  # noqa: E402
-import mediapy  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hdfrms_mj import suite  # noqa: E402
+from hdfrms_mj.outputs.video import write_video  # noqa: E402
 from hdfrms_mj.params import load_preset  # noqa: E402
 from hdfrms_mj.suite.policies import PIDPolicy, episode_return, random_policy  # noqa: E402
 
@@ -35,9 +34,8 @@ def main() -> None:
         if step % 33 == 0:  # 30 frames per second at 1 ms control steps
             frames.append(env.physics.render(360, 640, camera_id="front"))
         step += 1
-    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
-    mediapy.write_video(args.out, frames, fps=30)
+    write_video(frames, args.out, fps=30)
     rng = np.random.default_rng(0)
     baseline = episode_return(suite.load("track", task_kwargs={"random": 0,
                                                                "time_limit": args.seconds}),

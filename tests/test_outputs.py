@@ -217,8 +217,10 @@ def test_the_plots_say_what_they_show():
     chatter = smooth + 0.1 * np.sign(np.sin(1000 * t))[:, None]
     sat = smooth.copy()
     sat[:, 2] = chatter[:, 2]
+    chatter[:, 0] = smooth[:, 0] + 1e-4 * np.sign(np.sin(1000 * t))  # too small to count
+    sat[:, 0] = chatter[:, 0]
     title = switching_title({"current": sat}, {"current": chatter})
-    assert "joint 3: sat chatters too" in title and "joint 2:" not in title
+    assert "\njoint 3: sat chatters too" in title, title
 
 
 def test_learning_prints_a_summary_and_its_files():

@@ -75,6 +75,7 @@ def plot_currents(log, path):
     _save(fig, path)
 
 
+CHATTER_A = 0.01  # high-frequency current (A) below which a joint does not chatter
 FROZEN_CHANGE = 1e-3  # below this largest relative change from its start a critic is frozen
 
 
@@ -88,7 +89,7 @@ def weights_title(weights) -> str:
     if change.max() < FROZEN_CHANGE:
         moved = "stay at their start" if not change.any() else (
             f"move by at most {change.max():.1e} of their size from their start")
-        return (f"critic weights w1-w8: frozen in this run (they {moved}); the critic learns "
+        return (f"critic weights w1-w8: frozen in this run (they {moved})\nthe critic learns "
                 "with a learning option (--critic-init, --critic-law, --learning-rate) and in "
                 "hdfrms learning")
     frozen = [f"w{k + 1}" for k in np.flatnonzero(change == 0)]
@@ -175,7 +176,7 @@ def switching_title(sat_log, sgn_log) -> str:
     sat, sgn = high_frequency_current(sat_log), high_frequency_current(sgn_log)
     rows = ", ".join(f"joint {j + 1} {1e3 * a:.0f} / {1e3 * b:.0f}"
                      for j, (a, b) in enumerate(zip(sat, sgn, strict=True)))
-    both = [j + 1 for j in range(3) if sgn[j] > 0 and sat[j] > 0.5 * sgn[j]]
+    both = [j + 1 for j in range(3) if sgn[j] > CHATTER_A and sat[j] > 0.5 * sgn[j]]
     note = ""
     if both:
         names = " and ".join(f"joint {j}" for j in both)

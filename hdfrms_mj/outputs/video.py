@@ -126,10 +126,7 @@ def render_frames(log, exaggeration: float = 1.0, camera: str = "front", size=SI
 def write_video(frames, path, fps: int = FPS, size=SIZE) -> int:
     """Encode the frames (any iterable of ``size`` RGB images) one at a time into the H.264
     file ``path`` (whole or not at all); returns how many were written."""
-    import imageio_ffmpeg
-    import mediapy
-
-    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+    from hdfrms_mj.outputs import ffmpeg_writer as mediapy  # mediapy's writer, not its IPython
     count = 0
 
     def write(tmp):
