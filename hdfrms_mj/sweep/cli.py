@@ -108,5 +108,5 @@ def cmd_bench_sweep(args) -> int:
           f"{100 * r['overhead_fraction_10s']:.2f} % of a 10 s run "
           f"({r['cost_10s_run_s']:.2f} s); Ray start {r['ray_start_s']:.1f} s (excluded)")
     if json_path:
-        write_json(json_path, r)
+        print(f"wrote {write_json(json_path, r)}")
     return 0

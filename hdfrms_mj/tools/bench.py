@@ -148,7 +148,7 @@ def report(steps: int = 5000, json_path=None) -> int:
           f"{'compiled' if r['compiled'] else 'Python'} plant step): {r['us_per_step']:.1f} us "
           f"a step, bare mj_step {r['bare_us_per_step']:.1f} us (x{r['ratio']:.2f})")
     if json_path:
-        write_json(json_path, result)
+        print(f"wrote {write_json(json_path, result)}")
     return 0
 
 
@@ -237,5 +237,5 @@ def report_suite(task: str = "track", steps: int = 3000, json_path=None) -> int:
         print(f"{name}: {row['agent_steps_per_s']:.0f} agent steps/s "
               f"(x{row['speedup']:.2f} of one env; rounds x{lo:.2f} .. x{hi:.2f})")
     if json_path:
-        write_json(json_path, r)
+        print(f"wrote {write_json(json_path, r)}")
     return 0
