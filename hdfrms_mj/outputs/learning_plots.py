@@ -42,8 +42,8 @@ def plot_weights(log, optimum, path: Path, units=None) -> Path:
     ax.set_ylabel("critic weight (-)")
     frozen = [f"w{k + 1}" for k in range(8) if not learns[k]]
     ax.set_title("critic weights (dashed: the optimum w*)" + (
-        f"; {', '.join(frozen)} frozen at their start (joint 1 is a velocity source: nothing "
-        "to learn), not counted in the weight error" if frozen else ""), fontsize=9)
+        f"\n{', '.join(frozen)} (dotted) frozen at their start: joint 1 is a velocity source, "
+        "nothing to learn; not counted in the weight error" if frozen else ""), fontsize=9)
     ax.legend(ncol=4, fontsize=7)
     return _save(fig, path)
 
