@@ -161,10 +161,19 @@ def test_sweep_overwrite_and_resume_exclude_each_other(tmp_path, capsys):
     assert "give one of them" in _one_line_error(capsys)
 
 
+def _cpu_seconds(pid: int) -> float:
+    """User and system CPU time of process ``pid`` so far (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def test_a_cold_first_run_says_it_compiles_within_a_second(tmp_path):
     """An empty numba cache (NUMBA_CACHE_DIR): the compiling line comes first, within 1 s
-    of the command's start (the process is stopped there: the compile is not waited for)."""
+    of the command's start (the process is stopped there: the compile is not waited for).
+    On a machine loaded beyond its cores the wall time says little: there the bound is on
+    the CPU time the command took to get there."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), MUJOCO_GL="egl")
+    loaded = os.getloadavg()[0] > (os.cpu_count() or 1)
     started = time.monotonic()
     proc = subprocess.Popen([sys.executable, "-m", "hdfrms_mj.cli", "run", "nominal-0kg",
                              "--duration", "0.05", "--out", str(tmp_path / "out")],
@@ -173,12 +182,14 @@ def test_a_cold_first_run_says_it_compiles_within_a_second(tmp_path):
     try:
         line = proc.stderr.readline()
         elapsed = time.monotonic() - started
+        cpu = _cpu_seconds(proc.pid)
     finally:
         proc.kill()
         proc.wait()
     assert line.startswith("compiling the simulation's kernels (numba)"), line
     assert str(tmp_path / "cache") in line
-    assert elapsed < 1.0, f"the compiling line came after {elapsed:.2f} s"
+    assert cpu < 0.5, f"the compiling line came after {cpu:.2f} s of CPU"
+    assert loaded or elapsed < 1.0, f"the compiling line came after {elapsed:.2f} s"
 
 
 def test_a_bar_times_the_run_from_when_the_kernels_are_ready():

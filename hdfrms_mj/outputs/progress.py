@@ -55,9 +55,10 @@ def kernels_ready_at() -> float:
 
 
 def _say(line: str) -> None:
-    from tqdm import tqdm
-
-    tqdm.write(line, file=sys.stderr)  # above a bar on the screen, if one is
+    if "tqdm" in sys.modules:  # above a bar on the screen, if one is
+        sys.modules["tqdm"].tqdm.write(line, file=sys.stderr)
+    else:  # no bar yet (the early line): tqdm not loaded for it
+        print(line, file=sys.stderr)
     sys.stderr.flush()
 
 
