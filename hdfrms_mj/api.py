@@ -40,9 +40,21 @@ from hdfrms_mj.runs.results import (
 )
 from hdfrms_mj.runs.scenarios import Scenario, load_scenario, shipped_scenarios
 
+# the other commands (hdfrms_mj/api_tools.py, api_studies.py), kept in two short lines each
+# isort: off
+from hdfrms_mj.api_studies import (Baselines, LearningStarts, SweepResult, baselines, demo,
+                                   learning_starts, sweep, warmup)
+from hdfrms_mj.api_tools import (Bench, ModelSummary, RigResult, Validation, bench,
+                                 feasibility, model, rig, validate, view)
+# isort: on
+
 __all__ = ["Comparison", "RunResult", "Table4", "compare_amm", "compare_controllers",
            "compare_switching", "configure", "load_log", "render", "run", "scenarios", "study",
-           "table4"]
+           "table4",
+           # api_tools, api_studies
+           "Baselines", "Bench", "LearningStarts", "ModelSummary", "RigResult", "SweepResult",
+           "Validation", "baselines", "bench", "demo", "feasibility", "learning_starts",
+           "learning_study", "model", "rig", "sweep", "validate", "view", "warmup"]
 
 Progress = Callable[[str, float, float], None]
 PLANTS = ("mujoco", "amm")
@@ -266,8 +278,7 @@ def study(scenario: str | os.PathLike | Scenario, *, compare_amm: bool = False,
         Checked (created if needed) before anything runs; the run and its comparisons are
         saved there (:meth:`RunResult.save`).
     video, exaggeration, overwrite
-        For :meth:`RunResult.save` (a folder that is not empty is refused before the run
-        unless ``overwrite``).
+        For :meth:`RunResult.save` (checked before the run).
     progress : callable, optional
 
     Returns
@@ -303,15 +314,12 @@ def learning_study(scenario: str | os.PathLike | Scenario = "adp-learning", *,
                    progress: Progress | None = None, overwrite: bool = False) -> dict:
     """The critic's learning study (:mod:`hdfrms_mj.runs.learning`): learning, frozen,
     optimal start and the paper's gradient law; with ``out_dir``, its figures and
-    learning_metrics.json (:mod:`hdfrms_mj.outputs.learning_plots`; a folder that is not
-    empty is refused before the runs unless ``overwrite``); their paths in ``["files"]``."""
+    learning_metrics.json (:mod:`hdfrms_mj.outputs.learning_plots`), paths in ``["files"]``."""
     from hdfrms_mj.runs.learning import learning_study as study_runs
 
-    if out_dir is not None:
-        from hdfrms_mj.outputs.files import check_output_dir
-        from hdfrms_mj.outputs.learning_plots import LEARNING_FILES
-
-        check_output_dir(out_dir, LEARNING_FILES, overwrite)
+    if out_dir is not None:  # new or empty (or overwrite), before the runs
+        from hdfrms_mj.outputs.learning_plots import check_learning_folder
+        check_learning_folder(out_dir, overwrite)
 
     result = study_runs(scenario, payload_kg=payload_kg, duration_s=duration_s,
                         progress=progress)

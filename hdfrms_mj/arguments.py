@@ -114,12 +114,12 @@ def add_warmup_parser(subparsers) -> None:
 
 
 def _cmd_warmup(args) -> int:
+    from hdfrms_mj import api
     from hdfrms_mj.outputs.progress import cache_location
-    from hdfrms_mj.warmup import PATHS, warmup
 
     del args
-    print(f"warmup: {len(PATHS)} paths, each run for a moment (numba's cache: "
+    print(f"warmup: every shipped path, each run for a moment (numba's cache: "
           f"{cache_location()})", flush=True)
-    seconds = warmup(lambda line: print(line, flush=True))
+    seconds = api.warmup(lambda line: print(line, flush=True))
     print(f"warmup: every kernel compiled or loaded from the cache in {seconds:.1f} s")
     return 0

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hdfrms_mj.outputs.files import atomic_write, output_folder, write_json
+from hdfrms_mj.outputs.files import atomic_write, check_output_dir, output_folder, write_json
 
 
 def _plt():
@@ -81,6 +81,11 @@ def plot_tracking_errors(logs: dict, path: Path) -> Path:
 
 LEARNING_FILES = ("weights.png", "residual.png", "tracking_errors.png",
                   "learning_metrics.json")
+
+
+def check_learning_folder(folder, overwrite: bool = False) -> None:
+    """``folder`` can take the study's files: new or empty, or ``overwrite``."""
+    check_output_dir(folder, LEARNING_FILES, overwrite)
 
 
 def write_learning_outputs(study: dict, folder, overwrite: bool = False) -> list[Path]:

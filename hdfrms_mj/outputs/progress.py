@@ -17,6 +17,8 @@ import time
 from pathlib import Path
 
 OURS = ("hdfrms_mj", "controllers")  # the packages whose kernels the line is about
+# the commands that run the closed loop: on a cold cache their line comes at once
+CLOSED_LOOP = ("run", "demo", "learning", "table4", "bench", "baselines", "warmup")
 _state = {"listening": False, "announced": False, "depth": 0, "ready_at": 0.0}
 
 
@@ -62,13 +64,13 @@ def _say(line: str) -> None:
     sys.stderr.flush()
 
 
-def announce_compiles(closed_loop: bool = False) -> None:
+def announce_compiles(command: str | None = None) -> None:
     """From now on in this process, say in one line (stderr) when the package's first kernel
     starts compiling, and record when compiles end (:func:`kernels_ready_at`). Once per
-    process; the command line calls it before any command runs, with ``closed_loop`` for the
-    commands that run it: then the line comes at once where the cache lacks it
+    process; the command line calls it before any ``command`` runs: for those of
+    :data:`CLOSED_LOOP` the line comes at once where the cache lacks the closed loop
     (:func:`closed_loop_cached`), before the imports and the model are built."""
-    if closed_loop and not _state["announced"] and not closed_loop_cached():
+    if command in CLOSED_LOOP and not _state["announced"] and not closed_loop_cached():
         _state["announced"] = True
         _say(compile_line())
     if _state["listening"]:

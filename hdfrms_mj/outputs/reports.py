@@ -80,6 +80,12 @@ def table4_text(table: dict) -> str:
     return "\n".join(lines)
 
 
+def print_written(paths) -> None:
+    """The last line of a command that wrote files: which (nothing printed for none)."""
+    if paths:
+        print("wrote " + ", ".join(str(p) for p in paths))
+
+
 def _learning_line(name: str, m: dict) -> str:
     if "diverged" in m:
         return f"  {name:<9} diverged: {m['diverged']}"

@@ -67,7 +67,8 @@ def _writable_ancestor(path: Path) -> None:
                           f"({probe} is not a writable folder)")
 
 
-def check_out(out: str | Path, fingerprint: str, resume: bool) -> set[int]:
+def check_out(out: str | Path, fingerprint: str, resume: bool,
+              overwrite: bool | None = None) -> set[int]:
     """Check, writing nothing, that ``out`` can take this sweep; return the runs done.
 
     Without ``resume`` the folder must be new or empty, or the command line said
@@ -77,7 +78,7 @@ def check_out(out: str | Path, fingerprint: str, resume: bool) -> set[int]:
     if out.exists() and not out.is_dir():
         raise HdfrmsError(f"output folder {out} is a file")
     _writable_ancestor(out)
-    if overwrite_requested():
+    if overwrite_requested(overwrite):
         if resume:
             raise HdfrmsError("--resume goes on with the sweep in --out, --overwrite replaces "
                               "it: give one of them")
@@ -107,12 +108,12 @@ def check_out(out: str | Path, fingerprint: str, resume: bool) -> set[int]:
     return done
 
 
-def start(out: str | Path, meta: dict) -> Path:
+def start(out: str | Path, meta: dict, overwrite: bool | None = None) -> Path:
     """Create ``out`` and ``out/runs``, drop stale temporary files, write ``sweep.json``;
     with ``--overwrite``, first remove everything an earlier run left in ``out`` (a sweep's
     rows arrive one at a time, so they cannot wait to be renamed in at the end)."""
     out = Path(out)
-    if overwrite_requested() and out.is_dir():
+    if overwrite_requested(overwrite) and out.is_dir():
         remove_entries(out, folder_entries(out))
     try:
         (out / RUNS).mkdir(parents=True, exist_ok=True)
