@@ -254,12 +254,13 @@ DEMO_OUT = "videos/demo"
 
 def demo(out_dir: PathLike = DEMO_OUT, *, exaggeration: float = 1.0,
          duration_s: float | None = None, progress=None, overwrite: bool = False,
-         announce: Callable[[str], None] | None = None) -> RunResult:
+         announce: Callable[[str], None] | None = None, **options) -> RunResult:
     """The headline run (``hdfrms demo``): uncertain-600kg with the composite controller,
     the same run with sgn switching for currents_sat_vs_sgn.png, and video.mp4, saved to
-    ``out_dir``: :func:`hdfrms_mj.api.study`'s RunResult. A folder that is not empty is
-    refused unless ``overwrite``, but for the default folder holding nothing but a previous
-    demo's files, which are replaced (``announce(line)`` says so)."""
+    ``out_dir``: :func:`hdfrms_mj.api.study`'s RunResult (``options``: the run
+    specification's, as for :func:`hdfrms_mj.api.configure`). A folder that is not empty
+    is refused unless ``overwrite``, but for the default folder holding nothing but a
+    previous demo's files, which are replaced (``announce(line)`` says so)."""
     from hdfrms_mj import api
     from hdfrms_mj.outputs.files import own_folder
     from hdfrms_mj.runs.results import run_file_names
@@ -270,7 +271,7 @@ def demo(out_dir: PathLike = DEMO_OUT, *, exaggeration: float = 1.0,
             announce(f"demo: replacing the previous demo's files in {out_dir}")
     return api.study("uncertain-600kg", compare_switching=True, out_dir=out_dir, video=True,
                      exaggeration=exaggeration, progress=progress, duration_s=duration_s,
-                     overwrite=overwrite)
+                     overwrite=overwrite, **options)
 
 
 # -- warmup ---------------------------------------------------------------------------------

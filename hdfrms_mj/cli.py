@@ -21,7 +21,6 @@ from hdfrms_mj.arguments import (
     exaggeration,
     json_file,
     mp4_file,
-    nonnegative,
     output_dir,
     payload_kg,
     port,
@@ -60,10 +59,12 @@ def _print_run(result) -> None:
 # -- commands --------------------------------------------------------------------------------
 
 def cmd_scenarios(args) -> int:
-    """List the shipped scenarios."""
+    """List the shipped scenarios, or print one's file (``--show NAME``)."""
     from hdfrms_mj import api
 
-    del args
+    if args.show is not None:
+        print(api.scenario_file(args.show), end="")
+        return 0
     for name, s in api.scenarios().items():
         print(f"{name:<18} {s.description}")
     print("(a path to your own scenario TOML works wherever a name does)")
@@ -73,10 +74,10 @@ def cmd_scenarios(args) -> int:
 def cmd_run(args) -> int:
     """One scenario with the comparisons asked for: :func:`hdfrms_mj.api.study`."""
     from hdfrms_mj import api
+    from hdfrms_mj.run_options import spec_options
 
     options = {"switching": "sgn"} if args.sgn else {}
-    options.update({k: getattr(args, k) for k in ("critic_init", "critic_law", "learning_rate")
-                    if getattr(args, k, None) is not None})
+    options.update(spec_options(args))
     with ProgressBars() as bars:
         result = api.study(
             args.scenario, controller=args.controller, fidelity=args.fidelity,
@@ -92,14 +93,17 @@ def cmd_run(args) -> int:
 def cmd_demo(args) -> int:
     """The headline run: uncertain-600kg, video, sat against sgn."""
     from hdfrms_mj import api
+    from hdfrms_mj.run_options import spec_options
 
+    options = spec_options(args)  # checked before the demo says what it runs
+    api.configure("uncertain-600kg", duration_s=args.duration, **options)
     print("demo: scenario uncertain-600kg (composite control, 600 kg, uncertainties), then "
           "the same run with sgn switching for currents_sat_vs_sgn.png, then video.mp4",
           flush=True)
     with ProgressBars() as bars:  # the default folder: a previous demo's files are replaced
         result = api.demo(args.out, exaggeration=args.exaggeration, progress=bars,
                           duration_s=args.duration,
-                          announce=lambda line: print(line, flush=True))
+                          announce=lambda line: print(line, flush=True), **options)
     _print_run(result)
     return 0
 
@@ -195,6 +199,7 @@ class _Parser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are one line on stderr and exit status 2."""
 
     def error(self, message):
+        message = inputs.choice_hint(message)  # "; did you mean ...?"
         print(f"hdfrms: error: {inputs.printable(message, 600)}", file=sys.stderr)
         raise SystemExit(2)
 
@@ -223,13 +228,11 @@ def _run_options(p: argparse.ArgumentParser, with_scenario: bool = True) -> None
                        help="also run with sgn and plot the currents against sat")
         p.add_argument("--plant", choices=PLANTS, default="mujoco",
                        help="mujoco (default) or amm: the assumed-mode model in the same loop")
-        p.add_argument("--critic-init", help="critic start: optimal, paper, zero, scaled:K, "
-                       "random:SEED (controllers/critic_learning.py)")
-        p.add_argument("--critic-law", choices=("gradient", "ls"), help="critic learning law")
-        p.add_argument("--learning-rate", type=nonnegative,
-                       help="critic learning rate (0 freezes)")
         p.add_argument("--compare-amm", action="store_true",
                        help="also run on the AMM plant and plot the two (plants.png)")
+    from hdfrms_mj.run_options import add_spec_arguments
+
+    add_spec_arguments(p)
     p.add_argument("--exaggeration", type=exaggeration, default=1.0,
                    help="deflection factor in the video (0 < x <= 1000)")
 
@@ -257,6 +260,8 @@ def _feasibility_parser(sub) -> None:
 
 def _scenarios_parser(sub) -> None:
     p = sub.add_parser("scenarios", help="list the named scenarios")
+    p.add_argument("--show", metavar="NAME",
+                   help="print a shipped scenario's TOML file (a start for your own)")
     p.set_defaults(func=cmd_scenarios)
 
 
@@ -271,8 +276,7 @@ def _demo_parser(sub) -> None:
     p = sub.add_parser("demo", help="the headline run: 600 kg, uncertainty, composite control")
     _run_options(p, with_scenario=False)
     p.add_argument("--out", type=output_dir, default="videos/demo",
-                   help="output folder (default videos/demo, where a re-run replaces the "
-                        "previous demo's files)")
+                   help="output folder (default videos/demo: a re-run replaces its files)")
     p.add_argument("--duration", type=duration,
                    help="simulated seconds (default the scenario's 10; shorter for a quick look)")
     p.set_defaults(func=cmd_demo)
@@ -375,9 +379,7 @@ def main(argv: list[str] | None = None) -> int:
     from hdfrms_mj.mujoco_warnings import collected
     from hdfrms_mj.outputs.files import overwriting
     from hdfrms_mj.outputs.progress import announce_compiles
-
-    if args.command not in ("scenarios", "view"):  # those compile nothing
-        announce_compiles(args.command)  # one line when numba compiles
+    announce_compiles(args.command)  # one line when numba compiles (not scenarios, view)
     # MuJoCo's warnings join the one line, not printed raw; --overwrite for this command
     with collected() as warned, overwriting(getattr(args, "overwrite", False)):
         try:

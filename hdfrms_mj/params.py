@@ -8,6 +8,10 @@ line that names the file, the key and the rule, e.g.::
 
     preset my.toml: [mechanism] link3_length_m = -6.0 must be positive (m)
 
+Physically absurd sizes are refused the same way, with the size and the bound (:data:`SIZES`,
+by key or unit; a link's mass rho L at least :data:`MIN_LINK_MASS_KG`), before MuJoCo or the
+compiled loop sees them (where MuJoCo still refuses a model, its error is one line too).
+
 Shipped presets (``hdfrms_mj/presets/*.toml``) are addressed by name (``paper``,
 ``feasible``); anything else is read as a path, so a user's copy works wherever a name does.
 
@@ -196,6 +200,37 @@ _RULE_TEXT = {
 }
 
 
+# Physically sensible sizes, by unit (key overrides first): (smallest positive value, largest
+# value). A value outside is refused with the size it has and the bound, before a model is
+# compiled (MuJoCo refuses near-zero lengths and masses; the loop divides by volumes,
+# pressures and velocities). Each range spans decades on both sides of the shipped presets.
+SIZES = {
+    "link1_length_m": (0.1, 100.0), "link2_length_m": (0.1, 100.0),
+    "link3_length_m": (0.1, 100.0), "bulk_modulus_pa": (1e6, 1e11),
+    "supply_pa": (1e4, 1e9), "laminar_pressure_pa": (1.0, 1e8),
+    "discharge_coefficient": (1e-3, 10.0),
+    "m": (1e-3, 1e3), "kg/m": (0.0, 1e6), "N m^2": (1e-3, 1e13), "kg": (0.0, 1e6),
+    "m/s^2": (0.0, 1e3), "Pa": (1.0, 1e10), "kg/m^3": (1.0, 1e5), "m^3/rad": (1e-9, 10.0),
+    "m/A": (1e-6, 10.0), "m^3/(Pa s)": (0.0, 1e-6), "m^3": (1e-9, 10.0), "m^2": (1e-8, 100.0),
+    "N m s/rad": (0.0, 1e9), "N m": (0.0, 1e9), "N s/m": (0.0, 1e9), "N": (0.0, 1e9),
+    "A": (1e-6, 1e3), "Hz": (1e-2, 1e6), "m/s": (1e-6, 100.0), "rad": (-100.0, 100.0),
+}
+MIN_LINK_MASS_KG = 0.01  # rho L of each link: MuJoCo needs a mass and inertia for each piece
+
+
+def _check_size(where: str, key: str, value: float, unit: str, rule: str) -> None:
+    """Refuse a physically absurd size (:data:`SIZES`): the value, its unit and the bound
+    (the lower bound for positive quantities only: zero switches the others off)."""
+    lo, hi = SIZES.get(key) or SIZES.get(unit, (0.0, math.inf))
+    unit = f" {unit}" if unit != "-" else ""
+    if value > hi:
+        raise HdfrmsError(f"{where} {key} = {value:g}{unit} is physically absurd: at most "
+                          f"{hi:g}{unit} is accepted")
+    if rule != NONNEGATIVE and value < lo:
+        raise HdfrmsError(f"{where} {key} = {value:g}{unit} is physically absurd: at least "
+                          f"{lo:g}{unit} is accepted")
+
+
 def _check_value(where: str, key: str, value, rule: str, unit: str) -> float | bool:
     """Apply one rule; return the value in its stored type."""
     fail = f"{where} {key} = {value!r} {_RULE_TEXT[rule]}" + (f" ({unit})" if unit != "-" else "")
@@ -218,6 +253,8 @@ def _check_value(where: str, key: str, value, rule: str, unit: str) -> float | b
     }[rule]
     if not ok:
         raise HdfrmsError(fail)
+    if rule != FRACTION:
+        _check_size(where, key, value, unit, rule)
     return value
 
 
@@ -228,8 +265,8 @@ def _build_table(source: str, table: str, cls, raw) -> object:
     known = {f.name: f for f in fields(cls)}
     for key in raw:
         if key not in known:
-            raise HdfrmsError(f"{where} unknown key '{inputs.printable(key)}' "
-                              f"(known: {', '.join(known)})")
+            raise HdfrmsError(f"{where} unknown key '{inputs.printable(key)}'"
+                              f"{inputs.did_you_mean(key, known)} (known: {', '.join(known)})")
     values = {}
     for name, f in known.items():
         if name not in raw:
@@ -241,6 +278,13 @@ def _build_table(source: str, table: str, cls, raw) -> object:
 def _cross_checks(source: str, p: Preset) -> None:
     """Rules that relate several keys."""
     m = p.mechanism
+    for i in (1, 2, 3):
+        length, rho = getattr(m, f"link{i}_length_m"), getattr(m, f"link{i}_density_kg_m")
+        if length * rho < MIN_LINK_MASS_KG:
+            raise HdfrmsError(
+                f"preset {source}: [mechanism] link {i} weighs rho{i} L{i} = {rho:g} kg/m x "
+                f"{length:g} m = {rho * length:g} kg, physically absurd (at least "
+                f"{MIN_LINK_MASS_KG:g} kg)")
     if m.link1_radius_top_m > m.link1_radius_bottom_m:
         raise HdfrmsError(
             f"preset {source}: [mechanism] link1_radius_top_m must not exceed link1_radius_bottom_m"
@@ -302,6 +346,7 @@ def _read(name_or_path: str) -> tuple[str, str]:
         raise HdfrmsError(
             f"preset '{shown}' is neither a shipped preset "
             f"({', '.join(shipped_presets())}) nor an existing file"
+            + inputs.did_you_mean(name_or_path, shipped_presets())
         )
     return inputs.read_text(path, "preset"), shown
 
@@ -320,3 +365,50 @@ def check_payload(payload_kg: float, what: str = "payload") -> float:
 def check_segments(segments: int, what: str = "segments") -> int:
     """A number of link-3 segments: an integer, 1 <= N <= inputs.MAX_SEGMENTS (200)."""
     return inputs.segments(segments, what)
+
+
+ACTUATOR_TABLES = ("motor", "cylinder2", "cylinder3")
+
+
+def error_paths(preset: Preset, pattern: str) -> list[str]:
+    """The numeric parameters (``table.key``) a plant error's path names: ``table.key``, or
+    ``*.key`` (that key of every actuator: motor, cylinder2, cylinder3), the key an
+    ``fnmatch`` pattern (``*.*friction*``); at least one, else HdfrmsError."""
+    from fnmatch import fnmatchcase
+
+    table, _, key = pattern.partition(".")
+    tables = ACTUATOR_TABLES if table == "*" else (table,)
+    if not key or (table != "*" and table not in _TABLES):
+        raise HdfrmsError(f"plant error '{inputs.printable(pattern)}' must be table.key "
+                          f"(tables: {', '.join(_TABLES)}, or * for every actuator)")
+    out = [f"{t}.{f.name}" for t in tables for f in fields(getattr(preset, t))
+           if f.metadata["rule"] != BOOL and fnmatchcase(f.name, key)]
+    if not out:
+        raise HdfrmsError(f"plant error '{inputs.printable(pattern)}' names no numeric "
+                          f"parameter of the preset")
+    return out
+
+
+def apply_errors(preset: Preset, errors) -> Preset:
+    """The plant's preset: ``preset`` with each parameter a plant error names multiplied by
+    its factor (``errors``: (path, factor) pairs, see :func:`error_paths`), checked like a
+    preset file; ``preset`` itself (the same object) where there are none. A parameter
+    named twice is refused."""
+    if not errors:
+        return preset
+    factors: dict[str, float] = {}
+    for pattern, factor in errors:
+        for path in error_paths(preset, pattern):
+            if path in factors:
+                raise HdfrmsError(f"plant error '{inputs.printable(pattern)}' names {path} "
+                                  "a second time")
+            factors[path] = float(factor)
+    raw = {"name": preset.name}
+    for table in _TABLES:
+        raw[table] = {f.name: getattr(getattr(preset, table), f.name)
+                      for f in fields(getattr(preset, table))}
+    for path, factor in factors.items():
+        table, key = path.split(".")
+        raw[table][key] = raw[table][key] * factor
+    shown = ", ".join(f"{p} x{f:g}" for p, f in errors)
+    return preset_from_dict(raw, f"{inputs.printable(preset.name)} with plant errors {shown}")

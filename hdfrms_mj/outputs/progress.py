@@ -70,6 +70,8 @@ def announce_compiles(command: str | None = None) -> None:
     process; the command line calls it before any ``command`` runs: for those of
     :data:`CLOSED_LOOP` the line comes at once where the cache lacks the closed loop
     (:func:`closed_loop_cached`), before the imports and the model are built."""
+    if command in ("scenarios", "view"):  # they compile nothing: numba is not loaded
+        return
     if command in CLOSED_LOOP and not _state["announced"] and not closed_loop_cached():
         _state["announced"] = True
         _say(compile_line())

@@ -1,34 +1,40 @@
 """Scenarios as data: shipped TOML files (``hdfrms_mj/scenarios``) or a user's file.
 
-A scenario fixes the controller (and an optional comparator), preset, fidelity, duration,
-time step, seed, segments, initial state, reference, payload schedule and uncertainty.
-Unknown or missing keys, bad values and a schedule outside the run end with one line.
+A scenario is the run specification's root: it fixes the controller (and an optional
+comparator), preset, fidelity, duration, time step, seed, segments, initial state,
+reference, payload schedule and uncertainty, and carries the specification's groups
+(:mod:`hdfrms_mj.runs.spec`): ``control``, ``learning``, ``probe``, ``designer`` and the
+plant errors (optional tables ``[control]``, ``[learning]``, ``[probe]``, ``[designer]``,
+``[plant_errors]`` of the file). Unknown or missing keys, bad values and a schedule outside
+the run end with one line; :meth:`Scenario.with_overrides` takes every option by its flat
+name (:func:`hdfrms_mj.runs.spec.option_names`) and refuses any other.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
 from hdfrms_mj import inputs
 from hdfrms_mj.errors import HdfrmsError
-from hdfrms_mj.params import check_payload, check_segments
+from hdfrms_mj.params import check_segments
 from hdfrms_mj.plant.payload import KINDS, PayloadSchedule
+from hdfrms_mj.references.table import ReferenceSpec, parse_reference
+from hdfrms_mj.runs import spec
+from hdfrms_mj.runs.spec import Control, Designer, Learning, Probe
 
 _KEYS = {"name", "description", "controller", "comparator", "preset", "fidelity", "duration_s",
          "dt_s", "seed", "segments", "theta0_rad", "reference", "payload", "uncertainty",
-         "critic"}
-# [critic]: the critic's learning options (controllers/critic_learning.py), optional
-_CRITIC_KEYS = {"critic_init", "critic_law", "learning_rate", "probe_amplitude", "probe_end_s",
-                "probe_seed"}
+         *spec.GROUPS, spec.ERRORS}
+_OPTIONAL = {"comparator", "description", *spec.GROUPS, spec.ERRORS}
 _PAYLOAD_KEYS = {"kind", "initial_kg", "final_kg", "start_s", "end_s"}
 _UNC_KEYS = {"enabled", "scale"}
-CONTROLLERS = ("composite", "asmc", "pid")
+CONTROLLERS = spec.CONTROLLERS
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Scenario:
     name: str
     description: str
@@ -41,29 +47,31 @@ class Scenario:
     seed: int
     segments: int
     theta0_rad: tuple
-    reference: str
+    reference: ReferenceSpec  # the checked [reference] table (docs/scenarios.md)
     payload: PayloadSchedule
     uncertainty: bool
     uncertainty_scale: float
-    critic: tuple = ()  # (key, value) pairs of the optional [critic] table
+    control: Control = field(default_factory=Control)
+    learning: Learning = field(default_factory=Learning)
+    probe: Probe = field(default_factory=Probe)
+    designer: Designer = field(default_factory=Designer)
+    plant_errors: tuple = ()  # ((preset path, factor), ...), sorted
 
-    def with_overrides(self, **kw) -> Scenario:
-        """A copy with overrides (None values are ignored), re-validated; ``payload_kg`` is a
-        constant payload (kg) in place of the schedule."""
-        kw = {k: v for k, v in kw.items() if v is not None}
+    def with_overrides(self, **options) -> Scenario:
+        """A copy with options by their flat names (None values are ignored), re-validated;
+        ``payload_kg`` is a constant payload (kg) in place of the schedule; ``plant_errors``
+        (or ``plant_errors.PATH``) are added to the scenario's."""
         where = f"scenario {self.name} with overrides"
-        if "payload_kg" in kw:
-            mass = check_payload(kw.pop("payload_kg"), "payload_kg")
-            kw["payload"] = PayloadSchedule.constant(mass)
-        if "duration_s" in kw:
-            kw["duration_s"] = inputs.duration_s(kw["duration_s"], f"{where}: duration_s")
-        if "seed" in kw:
-            kw["seed"] = inputs.seed(kw["seed"], f"{where}: seed")
-        if "segments" in kw:
-            kw["segments"] = inputs.segments(kw["segments"], f"{where}: segments")
-        for key in ("controller", "fidelity", "preset"):
-            if key in kw:
-                kw[key] = inputs.name(kw[key], f"{where}: {key}")
+        try:
+            kw, groups, errors = spec.split_options(options)
+        except HdfrmsError as exc:
+            raise HdfrmsError(f"{where}: {exc}") from None
+        for group, values in groups.items():
+            kw[group] = replace(getattr(self, group), **values)
+        if errors:
+            kw["plant_errors"] = tuple(sorted({**dict(self.plant_errors), **errors}.items()))
+        if "payload_kg" in kw:  # (checked, as every option, by spec.split_options)
+            kw["payload"] = PayloadSchedule.constant(kw.pop("payload_kg"))
         out = replace(self, **kw)
         _validate(out, where)
         return out
@@ -74,14 +82,31 @@ def shipped_scenarios() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
+def scenario_text(name: str) -> str:
+    """The TOML text of the shipped scenario ``name`` (``hdfrms scenarios --show``)."""
+    if name not in shipped_scenarios():
+        raise HdfrmsError(f"unknown scenario '{inputs.printable(name)}' (shipped: "
+                          f"{', '.join(shipped_scenarios())})")
+    return (resources.files("hdfrms_mj.scenarios") / f"{name}.toml").read_text()
+
+
 def _number(where, key, value, positive=False, integer=False):
     return inputs.number(value, f"{where} {key}", lo=0 if positive else None,
                          lo_open=positive, integer=integer)
 
 
+def _scale(value, where: str) -> float:
+    return spec.SCENARIO_CHECKS["uncertainty_scale"](f"{where}: uncertainty_scale", value)
+
+
+def _theta0(value, where: str) -> tuple:
+    return spec.SCENARIO_CHECKS["theta0_rad"](f"{where}: theta0_rad", value)
+
+
 def _validate(s: Scenario, where: str) -> None:
     if s.controller not in CONTROLLERS:
-        raise HdfrmsError(f"{where}: unknown controller '{inputs.printable(s.controller)}' "
+        raise HdfrmsError(f"{where}: unknown controller '{inputs.printable(s.controller)}'"
+                          f"{inputs.did_you_mean(s.controller, CONTROLLERS)} "
                           f"(known: {', '.join(CONTROLLERS)})")
     if s.comparator and s.comparator not in CONTROLLERS:
         raise HdfrmsError(f"{where}: unknown comparator '{inputs.printable(s.comparator)}'")
@@ -94,30 +119,37 @@ def _validate(s: Scenario, where: str) -> None:
     inputs.name(s.name, f"{where}: name")
     if s.dt_s != 1e-4:
         raise HdfrmsError(f"{where}: dt_s must be 1e-4 (the model's timestep)")
-    if s.reference != "paper":
-        raise HdfrmsError(f"{where}: reference '{inputs.printable(s.reference)}' must be 'paper'")
+    if not isinstance(s.reference, ReferenceSpec):
+        raise HdfrmsError(f"{where}: reference must be a checked [reference] table")
     s.payload.check_within(s.duration_s)
+    _scale(s.uncertainty_scale, where)
+    spec.check_critic(s, where)
+    if not isinstance(s.uncertainty, bool):
+        raise HdfrmsError(f"{where}: uncertainty must be true or false")
 
 
 def load_scenario(name_or_path: str) -> Scenario:
     if name_or_path in shipped_scenarios():
         text = (resources.files("hdfrms_mj.scenarios") / f"{name_or_path}.toml").read_text()
-        source = f"scenario {name_or_path}"
+        source, folder = f"scenario {name_or_path}", None
     else:
         path = Path(name_or_path)
         if not name_or_path or len(name_or_path) > 4096 or not os.path.lexists(path):
-            raise HdfrmsError(f"unknown scenario '{inputs.printable(name_or_path)}' (shipped: "
+            raise HdfrmsError(f"unknown scenario '{inputs.printable(name_or_path)}'"
+                              f"{inputs.did_you_mean(name_or_path, shipped_scenarios())} (shipped: "
                               f"{', '.join(shipped_scenarios())}; or a path to a TOML file)")
         text = inputs.read_text(path, "scenario")
-        source = f"scenario {inputs.printable(str(path))}"
+        source, folder = f"scenario {inputs.printable(str(path))}", path.parent
     raw = inputs.parse_toml(text, source)
     for key in raw:
         if key not in _KEYS:
             raise HdfrmsError(f"{source}: unknown key '{inputs.printable(key)}'")
-    critic = raw.get("critic", {})
-    if not isinstance(critic, dict) or not set(critic) <= _CRITIC_KEYS:
-        raise HdfrmsError(f"{source}: [critic] takes only the keys {sorted(_CRITIC_KEYS)}")
-    for key in _KEYS - {"comparator", "description", "critic"}:
+    groups = {g: spec.from_table(g, raw.get(g, {}), source) for g in spec.GROUPS}
+    try:
+        errors = spec.check_errors(raw.get(spec.ERRORS, {}))
+    except HdfrmsError as exc:
+        raise HdfrmsError(f"{source}: {exc}") from None
+    for key in _KEYS - _OPTIONAL:
         if key not in raw:
             raise HdfrmsError(f"{source}: missing key '{key}'")
     pay = raw["payload"]
@@ -140,9 +172,6 @@ def load_scenario(name_or_path: str) -> Scenario:
         raise HdfrmsError(f"{source}: [uncertainty] needs exactly the keys enabled, scale")
     if not isinstance(unc["enabled"], bool):
         raise HdfrmsError(f"{source}: [uncertainty] enabled must be true or false")
-    theta0 = raw["theta0_rad"]
-    if not isinstance(theta0, list) or len(theta0) != 3:
-        raise HdfrmsError(f"{source}: theta0_rad must be a list of 3 angles")
     scenario = Scenario(
         name=str(raw["name"]), description=str(raw.get("description", "")),
         controller=str(raw["controller"]), comparator=str(raw.get("comparator", "")),
@@ -151,9 +180,9 @@ def load_scenario(name_or_path: str) -> Scenario:
         dt_s=_number(source, "dt_s", raw["dt_s"], positive=True),
         seed=_number(source, "seed", raw["seed"], integer=True),
         segments=_number(source, "segments", raw["segments"], integer=True),
-        theta0_rad=tuple(_number(source, "theta0_rad", v) for v in theta0),
-        reference=str(raw["reference"]), payload=schedule, uncertainty=unc["enabled"],
-        uncertainty_scale=_number(source, "[uncertainty] scale", unc["scale"]),
-        critic=tuple(sorted(critic.items())))
+        theta0_rad=_theta0(raw["theta0_rad"], source),
+        reference=parse_reference(raw["reference"], source, folder), payload=schedule,
+        uncertainty=unc["enabled"], uncertainty_scale=_scale(unc["scale"], source), **groups,
+        plant_errors=tuple(sorted(errors.items())))
     _validate(scenario, source)
     return scenario
