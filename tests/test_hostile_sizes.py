@@ -224,9 +224,10 @@ def test_render_bounds_a_logs_span_before_counting_frames(end_s, log_file, tmp_p
 
 
 def _full_disk_writer(monkeypatch, where: str):
-    """mediapy's writer failing as it does on a full disk: ffmpeg's error at close (a
-    RuntimeError) or a lost pipe while frames are written (OSError ENOSPC)."""
-    import mediapy
+    """The video writer (mediapy's interface, hdfrms_mj.outputs.ffmpeg_writer) failing as
+    it does on a full disk: ffmpeg's error at close (a RuntimeError) or a lost pipe while
+    frames are written (OSError ENOSPC)."""
+    from hdfrms_mj.outputs import ffmpeg_writer as mediapy
 
     class Full(mediapy.VideoWriter):
         count = 0

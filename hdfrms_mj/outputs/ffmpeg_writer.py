@@ -55,9 +55,13 @@ class VideoWriter:
         if proc.wait() != 0 or broken:
             raise RuntimeError(f"Error writing '{self.path}': {error.strip() or 'ffmpeg stopped'}")
 
+    def close(self) -> None:
+        """Finish the file (ffmpeg's exit checked); :meth:`__exit__` calls it."""
+        self._finish()
+
     def __exit__(self, exc_type, exc, tb) -> None:
         if exc_type is None:
-            self._finish()
+            self.close()
         elif self.proc is not None:
             self.proc.kill()
             self.proc.wait()
