@@ -44,7 +44,7 @@ from hdfrms_mj.runs.scenarios import Scenario, load_scenario, scenario_text, shi
 # the other commands (hdfrms_mj/api_tools.py, api_studies.py), kept in two short lines each
 # isort: off
 from hdfrms_mj.api_studies import (Baselines, LearningStarts, SweepResult, baselines, demo,
-                                   learning_starts, sweep)
+                                   learning_starts, sweep, warmup)
 from hdfrms_mj.api_tools import (Bench, ModelSummary, RigResult, Validation, bench,
                                  feasibility, model, rig, validate, view)
 # isort: on
@@ -55,7 +55,7 @@ __all__ = ["Comparison", "RunResult", "Table4", "compare_amm", "compare_controll
            # api_tools, api_studies
            "Baselines", "Bench", "LearningStarts", "ModelSummary", "RigResult", "SweepResult",
            "Validation", "baselines", "bench", "demo", "feasibility", "learning_starts",
-           "learning_study", "model", "rig", "sweep", "validate", "view"]
+           "learning_study", "model", "rig", "sweep", "validate", "view", "warmup"]
 
 Progress = Callable[[str, float, float], None]
 PLANTS = ("mujoco", "amm")
@@ -246,7 +246,7 @@ def compare_switching(base: RunResult | str | os.PathLike | Scenario, *,
 def study(scenario: str | os.PathLike | Scenario, *, compare_amm: bool = False,
           compare_switching: bool = False, out_dir: str | os.PathLike | None = None,
           video: bool = False, exaggeration: float = 1.0, progress: Progress | None = None,
-          **run_kwargs) -> RunResult:
+          overwrite: bool = False, **run_kwargs) -> RunResult:
     """A run and every comparison that applies, saved to ``out_dir`` if given: what
     ``hdfrms run`` (and ``hdfrms demo``) does.
 
@@ -261,8 +261,8 @@ def study(scenario: str | os.PathLike | Scenario, *, compare_amm: bool = False,
     out_dir : path, optional
         Checked (created if needed) before anything runs; the run and its comparisons are
         saved there (:meth:`RunResult.save`).
-    video, exaggeration
-        For :meth:`RunResult.save`.
+    video, exaggeration, overwrite
+        For :meth:`RunResult.save` (checked before the run).
     progress : callable, optional
 
     Returns
@@ -280,7 +280,7 @@ def study(scenario: str | os.PathLike | Scenario, *, compare_amm: bool = False,
     s = configure(scenario, **run_kwargs)
     _check_plant(s, how.get("plant", "mujoco"), out.compare_amm)
     if out_dir is not None:  # every file it may write, checked before the run
-        check_output_dir(out_dir, run_file_names(out.video, COMPARISON_FILES))
+        check_output_dir(out_dir, run_file_names(out.video, COMPARISON_FILES), overwrite)
     result = run(s, progress=progress, **how)
     if out.compare_amm:
         result.comparisons.append(amm_comparison(result, progress))
@@ -290,28 +290,32 @@ def study(scenario: str | os.PathLike | Scenario, *, compare_amm: bool = False,
         result.comparisons.append(switching_comparison(result, progress))
     if out_dir is not None:
         result.save(out_dir, video=out.video, exaggeration=out.exaggeration,
-                    progress=progress)
+                    progress=progress, overwrite=overwrite)
     return result
 
 
 def learning_study(scenario: str | os.PathLike | Scenario = "adp-learning", *,
                    payload_kg: float | None = None, duration_s: float | None = None,
                    out_dir: str | os.PathLike | None = None,
-                   progress: Progress | None = None, **options) -> dict:
+                   progress: Progress | None = None, overwrite: bool = False,
+                   **options) -> dict:
     """The critic's learning study (:mod:`hdfrms_mj.runs.learning`): learning, frozen,
     optimal start and the paper's gradient law; with ``out_dir``, its figures and
-    learning_metrics.json (:mod:`hdfrms_mj.outputs.learning_plots`). ``options``: the run
-    specification's, as for :func:`configure` (``window_s=2.0``, ``probe_amplitude=3.0``)."""
+    learning_metrics.json (:mod:`hdfrms_mj.outputs.learning_plots`), paths in ``["files"]``.
+    ``options``: the run specification's, as for :func:`configure` (``window_s=2.0``)."""
     from hdfrms_mj.runs.learning import learning_study as study_runs
 
     if options:
         scenario = configure(scenario, **options)
+    if out_dir is not None:  # new or empty (or overwrite), before the runs
+        from hdfrms_mj.outputs.learning_plots import check_learning_folder
+        check_learning_folder(out_dir, overwrite)
     result = study_runs(scenario, payload_kg=payload_kg, duration_s=duration_s,
                         progress=progress)
     if out_dir is not None:
         from hdfrms_mj.outputs.learning_plots import write_learning_outputs
 
-        write_learning_outputs(result, out_dir)
+        result["files"] = write_learning_outputs(result, out_dir, overwrite)
     return result
 
 

@@ -3,8 +3,6 @@ command-line side of :func:`hdfrms_mj.api.learning_study`; registered by hdfrms_
 
 from __future__ import annotations
 
-import json
-
 from hdfrms_mj.arguments import output_dir, payload_kg, positive
 
 
@@ -37,8 +35,12 @@ def cmd_learning(args) -> int:
         found = api.learning_starts(scenario, args.starts, payload_kg=args.payload,
                                     duration_s=args.duration, out_dir=args.out)
         print(found.text())
+        print("wrote " + ", ".join(str(p) for p in found.files))
         return 0
     study = api.learning_study(scenario, payload_kg=args.payload,
                                duration_s=args.duration, out_dir=args.out)
-    print(json.dumps(study["metrics"], indent=1))
+    from hdfrms_mj.outputs.reports import learning_text
+
+    print(learning_text(study))
+    print("wrote " + ", ".join(str(p) for p in study["files"]))
     return 0
