@@ -56,6 +56,16 @@ port = _typed(int, _range(0, 65535, integer=True), "a port number (0 to 65535)")
 workers = _typed(int, _range(1, integer=True), "a whole number of at least 1")
 
 
+def add_ray_options(p) -> None:
+    """``--workers`` and ``--address`` of a command that runs in this process unless they ask
+    for Ray (``hdfrms table4``)."""
+    p.add_argument("--workers", type=workers,
+                   help="run on a local Ray instance of this many workers (default: one run "
+                        "after the other in this process, without Ray)")
+    p.add_argument("--address", help="run on the Ray cluster at this address (auto, HOST:PORT "
+                                     "or ray://HOST:PORT)")
+
+
 def _output(suffix: str | None):
     def parse(text: str) -> Path:
         try:

@@ -16,6 +16,7 @@ import sys
 from hdfrms_mj import inputs
 from hdfrms_mj.arguments import (
     add_output_options,
+    add_ray_options,
     add_warmup_parser,
     duration,
     exaggeration,
@@ -28,7 +29,6 @@ from hdfrms_mj.arguments import (
     seed,
     segments,
     steps,
-    workers,
     xml_file,
 )
 from hdfrms_mj.baselines_cli import TASKS, add_baselines_parser
@@ -126,8 +126,7 @@ def cmd_table4(args) -> int:
 
     with ProgressBars() as bars:
         table = api.table4(progress=bars, fidelity=args.fidelity, preset=args.preset,
-                           duration_s=args.duration, workers=args.workers,
-                           address=args.address)
+                           duration_s=args.duration, workers=args.workers, address=args.address)
     print(table4_text(table.as_dict()))
     if args.json:
         _print_written([table.save(args.json)])
@@ -307,18 +306,12 @@ def _view_parser(sub) -> None:
 
 def _table4_parser(sub) -> None:
     p = sub.add_parser("table4", help="the six Table 4 cases, ours beside the paper's")
-    p.add_argument("--fidelity", choices=FIDELITIES,
-                   help="hydraulic fidelity of every case (default: the cases', paper)")
+    p.add_argument("--fidelity", choices=FIDELITIES, help="every case's fidelity (default: paper)")
     _preset(p, None)
-    p.add_argument("--duration", type=duration,
-                   help="cut every case to this many seconds, past 6 (payload-ramp ends its ramp "
-                        "there; default: 10 s, as the paper's values)")
+    p.add_argument("--duration", type=duration, help="cut every case to this many seconds, past "
+                   "6 (payload-ramp ends its ramp there; default: 10 s, as the paper's values)")
     p.add_argument("--json", type=json_file, help="write the numbers to this file")
-    p.add_argument("--workers", type=workers,
-                   help="run the cases on a local Ray instance of this many workers (default: "
-                        "one after the other in this process, without Ray)")
-    p.add_argument("--address", help="run the cases on the Ray cluster at this address (auto, "
-                                     "HOST:PORT or ray://HOST:PORT)")
+    add_ray_options(p)  # --workers, --address: on Ray (default: in this process, without Ray)
     p.set_defaults(func=cmd_table4)
 
 

@@ -72,7 +72,7 @@ _CLI = ("hdfrms_mj.cli", "hdfrms_mj.arguments", "hdfrms_mj.baselines_cli",
 _SWEEP, _TOOLS, _VIEWER, _SUITE, _OUTPUTS = (
     "hdfrms_mj.sweep", "hdfrms_mj.tools", "hdfrms_mj.viewer", "hdfrms_mj.suite",
     "hdfrms_mj.outputs")
-_API = ("hdfrms_mj.api", "hdfrms_mj.api_tools", "hdfrms_mj.api_studies")
+_API = ("hdfrms_mj.api", "hdfrms_mj.api_tools", "hdfrms_mj.api_studies", "hdfrms_mj.warmup")
 _ABOVE_RUNS = (_SWEEP, *_API, *_CLI, _TOOLS, _VIEWER, _SUITE)
 _REFERENCES = "hdfrms_mj.references"
 _SIMULATION = ("controllers", "hdfrms_mj.design", "hdfrms_mj.plant", _REFERENCES,
@@ -111,7 +111,9 @@ FORBIDDEN = {
 # what an importer may import although a row that applies to it bans the package
 ALLOWED = {
     # (the run-log schema; the reference moves' metrics, which a report prints)
-    "hdfrms_mj.outputs": ("hdfrms_mj.runs.run_log_schema", "hdfrms_mj.references.metrics"),
+    "hdfrms_mj.outputs": ("hdfrms_mj.runs.run_log_schema", "hdfrms_mj.references.metrics",
+                          # a plot's measure of chattering (a metric: runs.metrics' place)
+                          "hdfrms_mj.runs.execute"),
     "hdfrms_mj.viewer": ("hdfrms_mj.runs.run_log_schema",),
 }
 DATA_PACKAGES = ("hdfrms_mj.presets", "hdfrms_mj.scenarios", "hdfrms_mj.sweeps")
@@ -222,9 +224,12 @@ def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 # runs/learning.py holds both the critic's metrics (which runs/execute.py reads) and the
 # learning study (which runs scenarios through runs/results.py): one circle inside the runs
 # layer, until the two halves are split
-# (and the API's studies call api.study, which api re-exports: one circle in the API layer)
-KNOWN_CYCLES = [["hdfrms_mj.api", "hdfrms_mj.api_studies"],
-                ["hdfrms_mj.runs.execute", "hdfrms_mj.runs.learning",
+# (and the API's studies and warm-up call api's functions, which api re-exports: one circle
+# in the API layer)
+KNOWN_CYCLES = [["hdfrms_mj.api", "hdfrms_mj.api_studies", "hdfrms_mj.warmup"],
+                # (outputs/plots.py reads runs.execute's chattering measure, and results.py
+                # saves through the plots: that circle joins this one)
+                ["hdfrms_mj.outputs.plots", "hdfrms_mj.runs.execute", "hdfrms_mj.runs.learning",
                  "hdfrms_mj.runs.results"]]
 
 
