@@ -129,7 +129,7 @@ def sweep(file: PathLike, out_dir: PathLike, *, workers: int | None = None,
 
 # -- baselines ------------------------------------------------------------------------------
 
-BASELINE_POLICIES = ("random", "pid", "composite", "sac")
+BASELINE_POLICIES = ("random", "hold", "pid", "composite", "sac")
 
 
 @dataclass(frozen=True)

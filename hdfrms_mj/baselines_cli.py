@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from hdfrms_mj.arguments import output_dir
 
-TASKS = ("track", "track_payload_change", "suppress_vibration", "reach")
+TASKS = ("track", "track_payload_change", "suppress_vibration", "reach",
+         "track_v1", "track_payload_change_v1", "suppress_vibration_v1", "reach_v1")
 
 
 def add_baselines_parser(sub) -> None:
@@ -21,8 +22,8 @@ def add_baselines_parser(sub) -> None:
                    help="train the SAC agent for N agent steps per seed (0, the default: no "
                         "agent; needs stable-baselines3 and torch)")
     p.add_argument("--policies", type=_policies, default=None,
-                   help="a comma-separated subset of random,pid,composite,sac (default: all "
-                        "that apply; sac with --steps)")
+                   help="a comma-separated subset of random,hold,pid,composite,sac (default: all "
+                        "that apply; hold on the v1 tasks; sac with --steps)")
     p.add_argument("--agent-seeds", type=_seeds, default=None,
                    help="seeds of the trained agent (default: --seeds)")
     p.add_argument("--out", type=output_dir,
@@ -50,7 +51,7 @@ def _policies(text: str) -> tuple:
     import argparse
 
     names = tuple(n.strip() for n in text.split(",") if n.strip())
-    known = ("random", "pid", "composite", "sac")
+    known = ("random", "hold", "pid", "composite", "sac")
     bad = [n for n in names if n not in known]
     if bad or not names:
         raise argparse.ArgumentTypeError(f"unknown policy '{(bad or [text])[0][:40]}' "

@@ -91,8 +91,8 @@ def test_episode_ends_truncated_at_the_time_limit():
 
 
 _TRAJECTORY = """
-import hashlib, json, numpy as np, gymnasium, hdfrms_mj.suite
-env = gymnasium.make("hdfrms/Track-v0")
+import hashlib, json, sys, numpy as np, gymnasium, hdfrms_mj.suite
+env = gymnasium.make(sys.argv[1])
 obs, _ = env.reset(seed=3)
 rows = [obs]
 actions = np.random.default_rng(11).uniform(-1, 1, (100, 3))
@@ -105,19 +105,21 @@ print(json.dumps([first, path]))
 """
 
 
-def _trajectory_in_a_new_process():
-    out = subprocess.run([sys.executable, "-c", _TRAJECTORY], capture_output=True, text=True,
-                         check=True, timeout=300)
+def _trajectory_in_a_new_process(env_id):
+    out = subprocess.run([sys.executable, "-c", _TRAJECTORY, env_id], capture_output=True,
+                         text=True, check=True, timeout=300)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 @pytest.mark.slow
-def test_seeded_trajectory_is_the_same_across_processes():
-    a, b = _trajectory_in_a_new_process(), _trajectory_in_a_new_process()
+@pytest.mark.parametrize("env_id", ["hdfrms/Track-v0",
+                                    *(suite.ENV_IDS[t] for t in suite.V1_TASKS)])
+def test_seeded_trajectory_is_the_same_across_processes(env_id):
+    a, b = _trajectory_in_a_new_process(env_id), _trajectory_in_a_new_process(env_id)
     assert a == b
     # and the same in this process, after another episode on the same env
     import hashlib
-    env = gymnasium.make("hdfrms/Track-v0")
+    env = gymnasium.make(env_id)
     env.reset(seed=99)
     for _ in range(30):
         env.step(np.ones(3))

@@ -24,7 +24,8 @@ def _random_steps(env, n=200, seed=0):
 
 
 def test_suite_lists_its_tasks():
-    assert set(TASKS) == {"track", "track_payload_change", "suppress_vibration", "reach"}
+    v0 = {"track", "track_payload_change", "suppress_vibration", "reach"}
+    assert set(TASKS) == v0 | {f"{task}_v1" for task in v0}
     assert set(suite.BENCHMARKING) <= set(suite.ALL_TASKS)
 
 

@@ -22,7 +22,7 @@ import inspect
 
 from hdfrms_mj import inputs
 from hdfrms_mj.errors import DivergenceError, HdfrmsError
-from hdfrms_mj.suite import checks, hydraulic_arm
+from hdfrms_mj.suite import checks, hydraulic_arm, tasks_v1  # tasks_v1 adds the v1 tasks
 
 SuiteInputError = checks.SuiteInputError  # a bad seed, task argument or action
 DOMAIN = "hydraulic_arm"
@@ -33,7 +33,13 @@ TASKS = tuple(name for _, name in ALL_TASKS)
 ENV_IDS = {"track": "hdfrms/Track-v0",
            "track_payload_change": "hdfrms/TrackPayloadChange-v0",
            "suppress_vibration": "hdfrms/SuppressVibration-v0",
-           "reach": "hdfrms/Reach-v0"}
+           "reach": "hdfrms/Reach-v0",
+           # version 1 (hdfrms_mj.suite.tasks_v1): kernel rewards, targets observed, phases
+           "track_v1": "hdfrms/Track-v1",
+           "track_payload_change_v1": "hdfrms/TrackPayloadChange-v1",
+           "suppress_vibration_v1": "hdfrms/SuppressVibration-v1",
+           "reach_v1": "hdfrms/Reach-v1"}
+V1_TASKS = tasks_v1.V1_TASKS
 
 
 def load(task_name: str, task_kwargs=None, environment_kwargs=None):

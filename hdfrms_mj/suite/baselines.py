@@ -1,18 +1,20 @@
 """The baseline table of docs/suite.md: episode return and physical metrics per policy.
 
 ``hdfrms baselines --task track --steps N --seeds 5 --out DIR`` runs each reference policy
-(random actions, the joint PID of :mod:`hdfrms_mj.suite.policies`, the composite controller
-of :mod:`hdfrms_mj.suite.composite_policy`; the last two on the track tasks only, which have
-a reference) and, with ``--steps`` N > 0, the SAC agent of :mod:`hdfrms_mj.suite.rl` trained
+(random actions; ``hold``, action 0, the valves shut, by default on the v1 tasks; the joint
+PID of :mod:`hdfrms_mj.suite.policies`, the composite controller of
+:mod:`hdfrms_mj.suite.composite_policy`; the last two on the track tasks only, which have a
+reference) and, with ``--steps`` N > 0, the SAC agent of :mod:`hdfrms_mj.suite.rl` trained
 for N agent steps per seed, for one episode per seed (``reset(seed=s)``, s = 0 .. K-1)
 through the Gymnasium env and writes ``baselines.json`` (per-episode numbers, the mean and a
 95 % percentile-bootstrap confidence interval of the mean over seeds, and the versions used)
 and ``baselines.md`` (the table).
 
-Episode return: the sum of the per-step rewards (each in [0, 1]; 10 000 agent steps in a
-``track`` episode, so at most 10 000). Physical metrics over the episode: RMS joint tracking
-error sqrt(mean_t mean_j (theta_d - theta)^2) (rad; track tasks), peak |P_L| (MPa), peak
-|q1 + q2| of the modal estimate (cm of link-3 tip deflection).
+Episode return: the sum of the per-step rewards (each in [0, 1], less the v1 tasks' optional
+effort cost; 10 000 agent steps in a ``track`` episode, so at most 10 000). Physical metrics
+over the episode: RMS joint tracking error sqrt(mean_t mean_j (theta_d - theta)^2) (rad;
+track tasks), peak |P_L| (MPa), peak |q1 + q2| of the modal estimate (cm of link-3 tip
+deflection).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from hdfrms_mj.suite.composite_policy import CompositePolicy
 from hdfrms_mj.suite.policies import PIDPolicy
 
 POLICIES = ("random", "pid", "composite")
+HOLD = "hold"  # action 0 every step: the valves shut, the arm held at its initial pose
 TRACKING = ("pid", "composite")  # policies that follow the track tasks' reference
 
 
@@ -41,15 +44,17 @@ class _Obs:
         self.observation = observation
 
 
-def _policy(name: str, seed: int, preset):
+def _policy(name: str, seed: int, preset, phase_s: float = 0.0):
     if name == "random":
         rng = np.random.default_rng(1000 + seed)
         return lambda _obs: rng.uniform(-1.0, 1.0, 3)
+    if name == HOLD:
+        return lambda _obs: np.zeros(3)
     if name == "pid":
         pid = PIDPolicy(preset)
         return lambda obs: pid(_Obs(obs))
     if name == "composite":
-        return CompositePolicy(preset)
+        return CompositePolicy(preset, phase_s=phase_s)
     raise ValueError(f"unknown policy {name!r} (known: {', '.join(POLICIES)})")
 
 
@@ -66,7 +71,8 @@ def episode(task: str, policy, seed: int, time_limit=None, flat: bool = False) -
     env = gymnasium.make(suite.ENV_IDS[task], obs_type="dict", task_kwargs=task_kwargs)
     obs, _ = env.reset(seed=seed)
     preset = env.unwrapped.dm_env.physics.hydraulics.preset
-    act = policy if callable(policy) else _policy(policy, seed, preset)
+    phase_s = getattr(env.unwrapped.dm_env.task, "phase_s", 0.0)  # v1: the episode's phase
+    act = policy if callable(policy) else _policy(policy, seed, preset, phase_s)
     flatten = env.unwrapped.flat if flat else (lambda o: o)
     supply = preset.fluid.supply_pa
     total, sq, n, p_peak, tip_peak = 0.0, 0.0, 0, 0.0, 0.0
@@ -132,6 +138,8 @@ def run(task: str = "track", seeds: int = 5, out=None, policies=None, steps: int
     results = {"task": task, "seeds": seeds, "versions": versions(), "policies": {}}
     if policies is None:
         policies = [*POLICIES, "sac"] if steps > 0 else list(POLICIES)
+        if task.endswith("_v1"):  # v1 states what holding the initial pose scores
+            policies.insert(1, HOLD)
     if not task.startswith("track"):  # the PID and the composite follow a reference
         policies = [p for p in policies if p not in TRACKING]
     if "sac" in policies:

@@ -70,7 +70,7 @@ class BatchStepper:
         first = envs[0].dm_env
         self.physics = [env.dm_env.physics for env in envs]
         self.tasks = [env.dm_env.task for env in envs]
-        self.track = (isinstance(first.task, hydraulic_arm.Track)  # and no extra keys
+        self.track = (type(first.task) is hydraulic_arm.Track  # v0 (not v1), no extra keys
                       and envs[0].keys == _TRACK_KEYS)
         self.limit = step_limit(envs[0])
         self.substeps = control.compute_n_steps(first.control_timestep(),

@@ -79,6 +79,12 @@ def task_kwargs(task: str, kwargs, known) -> dict:
                 or math.isnan(limit) or limit <= 0:
             raise SuiteInputError(f"task_kwargs['time_limit'] = {inputs.safe_repr(limit)} "
                                   "must be a positive number of seconds (inf: no limit)")
+    if "effort_cost" in out:
+        cost = out["effort_cost"]
+        if isinstance(cost, bool) or not isinstance(cost, int | float) \
+                or not math.isfinite(cost) or cost < 0:
+            raise SuiteInputError(f"task_kwargs['effort_cost'] = {inputs.safe_repr(cost)} "
+                                  "must be a finite number >= 0 (v1 tasks' valve-effort weight)")
     if "fidelity" in out and out["fidelity"] not in FIDELITIES:
         raise SuiteInputError(f"task_kwargs['fidelity'] = {inputs.safe_repr(out['fidelity'])}"
                               " must be physical or paper"

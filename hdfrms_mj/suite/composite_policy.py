@@ -17,6 +17,9 @@ substep with a known payload), and why:
 - the controller runs at the agent's 1 ms step, so the force servo's boundary layer is
   slower (``xi`` of :data:`SUITE_XI`) and the reference blend shorter than in the closed
   loop's defaults (:data:`SUITE_OPTIONS`);
+- on the v1 track tasks (:mod:`hdfrms_mj.suite.tasks_v1`) the episode starts ``phase_s``
+  into the reference (the task draws it; the observed reference follows from it), which the
+  policy is given at construction;
 - the critic's online learning is off (frozen at the paper's start weights): an episode is
   10 s, and a learning controller would make the table depend on the episode length.
 """
@@ -26,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.composite import PHYSICAL_DEFAULTS, CompositeConfig, CompositeController
-from controllers.measurement import Measurement
+from controllers.measurement import Measurement, SinusoidReference
 from hdfrms_mj.design.actuator_model import actuator_model
 from hdfrms_mj.design.decomposition import peak_flow_currents
 from hdfrms_mj.design.rigid import rigid_dynamics, rigid_parameters
@@ -37,11 +40,22 @@ SUITE_OPTIONS = {"xi": SUITE_XI, "start_blend_s": 0.05, "schedule_every": 50, "l
 PAYLOAD_RANGE_KG = (0.0, 600.0)
 
 
+def shifted_reference(phase_s: float) -> SinusoidReference:
+    """The paper's sinusoid started ``phase_s`` seconds in (the v1 tasks' episode phase,
+    ``task.phase_s``): theta_d(t + phase_s)."""
+    ref = SinusoidReference.paper()
+    return SinusoidReference(ref.offset, ref.amplitude, ref.omega,
+                             tuple(p + w * phase_s for p, w in zip(ref.phase, ref.omega,
+                                                                   strict=True)))
+
+
 class CompositePolicy:
     """The composite controller on observations of a track task with ``measurements``."""
 
-    def __init__(self, preset, segments: int = 8, dt: float = 1e-3, **options):
+    def __init__(self, preset, segments: int = 8, dt: float = 1e-3, phase_s: float = 0.0,
+                 **options):
         self.preset, self.segments, self.dt = preset, segments, dt
+        self.reference = shifted_reference(phase_s)
         self.options = dict(PHYSICAL_DEFAULTS, **SUITE_OPTIONS)
         self.options.update(options)
         self.actuators = actuator_model(preset)
@@ -92,7 +106,7 @@ class CompositePolicy:
             self.payload_kg = self.estimate_payload(m.theta, m.chamber_pressures)
             self.controller = CompositeController(
                 self.preset, self.payload_kg, self.segments,
-                CompositeConfig(**self.options), dt=self.dt)
+                CompositeConfig(**self.options), reference=self.reference, dt=self.dt)
             self.controller.reset(m.theta)
         current = self.controller(self.steps * self.dt, m)
         self.steps += 1

@@ -66,6 +66,8 @@ def observation_bounds(physics, keys) -> dict[str, tuple[np.ndarray, np.ndarray]
                        np.array([MODAL_DEFLECTION_MAX] * 2 + [MODAL_RATE_MAX] * 2)),
              "reference": _reference_bounds(),
              "target_offset": (-reach * ones, reach * ones), "chamber_pressures": chamber,
+             "target": (-reach * ones, reach * ones),  # v1: within the reach of the base
+             "pose": (-JOINT_ANGLE_MAX * ones, JOINT_ANGLE_MAX * ones),  # v1: joint angles
              "hinge_angles": (-HINGE_ANGLE_MAX * hinges, HINGE_ANGLE_MAX * hinges),
              "hinge_rates": (-HINGE_RATE_MAX * hinges, HINGE_RATE_MAX * hinges)}
     return {key: table[key] for key in keys}

@@ -68,7 +68,8 @@ def get_model(preset_name: str = "feasible", segments: int = _SEGMENTS,
                  valves=fidelity == "physical")
 
 
-def _environment(task, preset, fidelity, time_limit, environment_kwargs):
+def environment(task, preset, fidelity, time_limit, environment_kwargs):
+    """The control.Environment of ``task`` on a fresh Physics of the preset."""
     arm = get_model(preset, fidelity=fidelity)
     physics = Physics.from_arm(arm, load_preset(preset), fidelity)
     environment_kwargs = dict(environment_kwargs or {})
@@ -81,7 +82,7 @@ def track(time_limit=_DEFAULT_TIME_LIMIT, random=None, fidelity="physical",
           preset="feasible", environment_kwargs=None, measurements=False):
     """Track the paper's trajectory with a payload drawn per episode (0-600 kg);
     ``measurements``: also the chamber pressures and the hinge angles and rates."""
-    return _environment(Track(random=random, measurements=measurements), preset, fidelity,
+    return environment(Track(random=random, measurements=measurements), preset, fidelity,
                         time_limit, environment_kwargs)
 
 
@@ -89,7 +90,7 @@ def track(time_limit=_DEFAULT_TIME_LIMIT, random=None, fidelity="physical",
 def track_payload_change(time_limit=_DEFAULT_TIME_LIMIT, random=None, fidelity="physical",
                          preset="feasible", environment_kwargs=None, measurements=False):
     """Track the trajectory while the payload drops or ramps during the episode."""
-    return _environment(Track(random=random, payload_change=True, measurements=measurements),
+    return environment(Track(random=random, payload_change=True, measurements=measurements),
                         preset, fidelity, time_limit, environment_kwargs)
 
 
@@ -97,7 +98,7 @@ def track_payload_change(time_limit=_DEFAULT_TIME_LIMIT, random=None, fidelity="
 def suppress_vibration(time_limit=5.0, random=None, fidelity="physical", preset="feasible",
                        environment_kwargs=None):
     """Settle link 3 after a deflected start while holding the pose."""
-    return _environment(SuppressVibration(random=random), preset, fidelity, time_limit,
+    return environment(SuppressVibration(random=random), preset, fidelity, time_limit,
                         environment_kwargs)
 
 
@@ -105,7 +106,7 @@ def suppress_vibration(time_limit=5.0, random=None, fidelity="physical", preset=
 def reach(time_limit=5.0, random=None, fidelity="physical", preset="feasible",
           environment_kwargs=None):
     """Bring the tip to a random target."""
-    return _environment(Reach(random=random), preset, fidelity, time_limit, environment_kwargs)
+    return environment(Reach(random=random), preset, fidelity, time_limit, environment_kwargs)
 
 
 @dataclass(frozen=True)
