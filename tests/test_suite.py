@@ -58,7 +58,7 @@ def test_task_conforms_to_spec_and_observations_vary(task):
         if ts.step_type != StepType.FIRST:
             assert isinstance(ts.reward, float) and 0.0 <= ts.reward <= 1.0
             assert 0.0 <= ts.discount <= 1.0
-    for key in obs_spec:
+    for key in set(obs_spec) - {"pose", "target"}:  # v1's targets: constant in an episode
         stacked = np.array([ts.observation[key] for ts in steps])
         constant = np.all(stacked == stacked[0], axis=0)
         assert not np.any(constant), (key, constant)
