@@ -130,3 +130,16 @@ def test_track_v1_ranks_the_composite_above_pid_and_holding_near_zero():
         hold = episode("track_v1", "hold", seed, limit)["return"]
         assert composite >= 1.1 * pid, (seed, composite, pid)
         assert hold < 0.2 * top, (seed, hold)
+
+
+def test_the_baselines_command_holds_and_states_the_perfect_score():
+    from hdfrms_mj import api
+
+    result = api.baselines("track_v1", seeds=1, policies=["hold", "pid"], time_limit=0.05)
+    text = result.text()
+    assert "| hold |" in text and "| pid |" in text
+    assert "A perfect controller (reward 1 every step): 50." in text
+    rows = result.results["policies"]
+    assert 0.0 < rows["hold"]["episodes"][0]["return"] < rows["pid"]["episodes"][0]["return"]
+    v0 = api.baselines("track", seeds=1, policies=["pid"], time_limit=0.01).text()
+    assert "perfect" not in v0  # v0's table stays as it was

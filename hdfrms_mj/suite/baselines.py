@@ -124,6 +124,10 @@ def table(results: dict) -> str:
         lines.append(f"| {name} | {mean:.0f} [{lo:.0f}, {hi:.0f}] | {rms_text} | "
                      f"{np.mean([e['peak_load_pressure_mpa'] for e in eps]):.1f} | "
                      f"{np.mean([e['peak_tip_deflection_cm'] for e in eps]):.1f} |")
+    if str(results.get("task", "")).endswith("_v1"):  # v1: what a perfect controller scores
+        steps = max(e["steps"] for row in results["policies"].values()
+                    for e in row["episodes"])
+        lines.append(f"\nA perfect controller (reward 1 every step): {steps}.")
     return "\n".join(lines) + "\n"
 
 
