@@ -13,7 +13,7 @@ numbers for a batch with less Python per environment:
 - the reference trajectory is evaluated once per distinct time in the batch;
 - the observation rows are written in place into the batch's array, clipped once for the
   batch; the ``track`` reward (the tolerance of the joint errors) is computed for the batch
-  in one call.
+  in one call (``track`` v1: per environment, at its own phase, from the rows written).
 
 Each environment's numbers are bit for bit those of a single env under the same seed and
 actions (tests/test_gym.py): the same compiled step in the same order on the same state,
@@ -32,7 +32,7 @@ from numba import njit
 
 from hdfrms_mj.errors import DivergenceError
 from hdfrms_mj.plant import compiled
-from hdfrms_mj.suite import hydraulic_arm
+from hdfrms_mj.suite import hydraulic_arm, tasks_v1
 from hdfrms_mj.trajectory import paper_trajectory
 
 _TRACK_KEYS = ("joint_angles", "joint_rates", "load_pressures", "modal", "reference")
@@ -70,8 +70,10 @@ class BatchStepper:
         first = envs[0].dm_env
         self.physics = [env.dm_env.physics for env in envs]
         self.tasks = [env.dm_env.task for env in envs]
-        self.track = (type(first.task) is hydraulic_arm.Track  # v0 (not v1), no extra keys
+        kind = type(first.task)
+        self.track = (kind in (hydraulic_arm.Track, tasks_v1.TrackV1)  # and no extra keys
                       and envs[0].keys == _TRACK_KEYS)
+        self.v1 = kind is tasks_v1.TrackV1
         self.limit = step_limit(envs[0])
         self.substeps = control.compute_n_steps(first.control_timestep(),
                                                 first.physics.timestep())
@@ -151,6 +153,8 @@ class BatchStepper:
     def _rewards(self, rows, obs) -> np.ndarray:
         if not self.track:
             return np.array([self.tasks[i].get_reward(self.physics[i]) for i in rows])
+        if self.v1:
+            return self._rewards_v1(rows, obs)
         cut = self.cut
         times = np.array([self.physics[i].data.time for i in rows])
         theta = np.empty((len(rows), 3))
@@ -164,3 +168,16 @@ class BatchStepper:
         value = rewards.tolerance(err, bounds=(0, hydraulic_arm.TRACK_BOUND), margin=0.3,
                                   sigmoid="gaussian")
         return np.mean(value, axis=1)
+
+    def _rewards_v1(self, rows, obs) -> np.ndarray:
+        """``track`` v1: each environment's reference at its own phase (the task's cached
+        one), the kernel reward of the unclipped angles, as ``TrackV1.get_reward``."""
+        cut, out = self.cut, np.empty(len(rows))
+        for n, i in enumerate(rows):
+            task, physics = self.tasks[i], self.physics[i]
+            th, rate = task.reference(physics)
+            obs[i, cut[4]:cut[5]] = np.concatenate([th, rate])
+            err = np.abs(obs[i, cut[0]:cut[1]] - th)
+            out[n] = float(np.mean(tasks_v1.kernel(err, tasks_v1.TRACK_SCALE))) \
+                - task.cost(physics)
+        return out
