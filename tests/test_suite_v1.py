@@ -143,3 +143,28 @@ def test_the_baselines_command_holds_and_states_the_perfect_score():
     assert 0.0 < rows["hold"]["episodes"][0]["return"] < rows["pid"]["episodes"][0]["return"]
     v0 = api.baselines("track", seeds=1, policies=["pid"], time_limit=0.01).text()
     assert "perfect" not in v0  # v0's table stays as it was
+
+
+@pytest.mark.parametrize("env_id", ["hdfrms/Track-v1", "hdfrms/Reach-v1"])
+def test_the_vector_env_steps_v1_with_an_effort_cost_bitwise_like_single_envs(env_id):
+    """The batch stepper's track v1 path (each environment at its own phase) and the
+    generic path, with the effort cost on: 3 environments, an autoreset inside the run."""
+    gymnasium = pytest.importorskip("gymnasium")
+    k, kwargs = 3, {"time_limit": 0.01, "effort_cost": 0.3}
+    actions = np.random.default_rng(8).uniform(-1.2, 1.2, (14, k, 3))
+    envs = gymnasium.make_vec(env_id, num_envs=k, task_kwargs=kwargs, workers=0)
+    singles = [gymnasium.make(env_id, task_kwargs=kwargs).unwrapped for _ in range(k)]
+    obs, _ = envs.reset(seed=5)
+    np.testing.assert_array_equal(obs, [e.reset(seed=5 + i)[0] for i, e in enumerate(singles)])
+    done = [False] * k
+    for action in actions:
+        obs, reward, *_ = envs.step(action)
+        for i, env in enumerate(singles):
+            if done[i]:
+                o, r, te, tr = env.reset()[0], 0.0, False, False
+            else:
+                o, r, te, tr, _ = env.step(action[i])
+            done[i] = te or tr
+            np.testing.assert_array_equal(obs[i], o)
+            assert reward[i] == r
+    envs.close()
