@@ -43,7 +43,7 @@ from hdfrms_mj.runs.scenarios import Scenario, load_scenario, scenario_text, shi
 # the other commands (hdfrms_mj/api_tools.py, api_studies.py), kept in two short lines each
 # isort: off
 from hdfrms_mj.api_studies import (Baselines, LearningStarts, SweepResult, baselines, demo,
-                                   learning_starts, sweep)
+                                   learning_starts, sweep, warmup)
 from hdfrms_mj.api_tools import (Bench, ModelSummary, RigResult, Validation, bench,
                                  feasibility, model, rig, validate, view)
 # isort: on
@@ -54,12 +54,11 @@ __all__ = ["Comparison", "RunResult", "Table4", "compare_amm", "compare_controll
            # api_tools, api_studies
            "Baselines", "Bench", "LearningStarts", "ModelSummary", "RigResult", "SweepResult",
            "Validation", "baselines", "bench", "demo", "feasibility", "learning_starts",
-           "learning_study", "model", "rig", "sweep", "validate", "view"]
+           "learning_study", "model", "rig", "sweep", "validate", "view", "warmup"]
 
 Progress = Callable[[str, float, float], None]
 PLANTS = ("mujoco", "amm")
-_OVERRIDES = ("controller", "fidelity", "preset", "payload_kg", "segments", "duration_s",
-              "seed")
+_HOW = ("plant", "fused")  # run()'s arguments that are not options of the specification
 
 
 def scenarios() -> dict[str, Scenario]:
@@ -78,46 +77,42 @@ def scenario_file(name: str) -> str:
     return scenario_text(name)
 
 
-def configure(spec: str | os.PathLike | Scenario, *, controller: str | None = None,
-             fidelity: str | None = None, preset: str | None = None,
-             payload_kg: float | None = None, segments: int | None = None,
-             duration_s: float | None = None, seed: int | None = None) -> Scenario:
-    """A scenario with overrides, checked (what ``hdfrms run``'s options make of it).
+def configure(spec: str | os.PathLike | Scenario, **options) -> Scenario:
+    """A scenario with options, checked: the run specification a run takes (what
+    ``hdfrms run``'s options make of it).
 
     Parameters
     ----------
     spec : str, path or Scenario
         A shipped name (:func:`scenarios`), the path of a scenario TOML file, or a Scenario.
-    controller : {"composite", "asmc", "pid"}, optional
-    fidelity : {"paper", "physical"}, optional
-    preset : str, optional
-        A shipped preset name or the path of a preset TOML file.
-    payload_kg : float, optional
-        A constant payload (kg) in place of the scenario's schedule.
-    segments : int, optional
-        Hinges N of link 3 (N >= 1).
-    duration_s : float, optional
-        Simulated time (s), positive.
-    seed : int, optional
-        Seed of the uncertainty's random draws.
+    **options
+        Options of the run specification by their flat names
+        (:func:`hdfrms_mj.runs.spec.option_names`; units and ranges in the README's "Run
+        options"): the scenario's (``controller``, ``fidelity``, ``preset``, ``payload_kg``
+        (a constant payload), ``segments``, ``duration_s``, ``seed``, ``uncertainty``,
+        ``uncertainty_scale``, ...), the controller's (``switching``, ``accel_filter_s``,
+        ``critic_start``, ...), the learning's (``window_s``, ``crossing_gain``, ...), the
+        probe's (``probe_amplitude``, ...), the designer's (``designer_preset``,
+        ``designer_payload_kg``: a mass or ``"estimate"``) and the plant errors
+        (``plant_errors={"cylinder2.discharge_coefficient": 0.85}``). None keeps the
+        scenario's value.
 
     Returns
     -------
     Scenario
-        Overrides left None keep the scenario's values.
+        The scenario with the options applied.
 
     Raises
     ------
     HdfrmsError
-        An unknown scenario, preset or controller, or an invalid value.
+        An unknown scenario, preset, controller or option, or an invalid value (one line).
     """
-    from hdfrms_mj.params import load_preset
+    from hdfrms_mj.runs.execute import designer_preset, plant_preset
 
     base = spec if isinstance(spec, Scenario) else load_scenario(os.fspath(spec))
-    out = base.with_overrides(controller=controller, fidelity=fidelity, preset=preset,
-                              payload_kg=payload_kg, segments=segments,
-                              duration_s=duration_s, seed=seed)
-    loaded = load_preset(out.preset)  # an unknown or invalid preset fails here, before any work
+    out = base.with_overrides(**options)
+    loaded = plant_preset(out)  # an unknown or invalid preset or plant error fails here
+    designer_preset(out, loaded)
     out.reference.build(loaded, out.theta0_rad)  # a reference this arm cannot follow, too
     if out.controller == "pid" and loaded.name == "paper":
         raise HdfrmsError("the pid baseline diverges on the paper preset: run it with "
@@ -135,19 +130,15 @@ def _check_plant(s: Scenario, plant: str, compare_amm: bool = False) -> None:
         raise HdfrmsError("--compare-amm compares the MuJoCo plant with the AMM: drop --plant amm")
 
 
-def run(scenario: str | os.PathLike | Scenario, *, controller: str | None = None,
-        fidelity: str | None = None, preset: str | None = None,
-        payload_kg: float | None = None, segments: int | None = None,
-        duration_s: float | None = None, seed: int | None = None, plant: str = "mujoco",
-        fused: bool = True, progress: Progress | None = None,
-        **controller_options) -> RunResult:
+def run(scenario: str | os.PathLike | Scenario, *, plant: str = "mujoco",
+        fused: bool = True, progress: Progress | None = None, **options) -> RunResult:
     """Run one scenario in the closed loop (``hdfrms run`` without its comparisons).
 
     Parameters
     ----------
     scenario : str, path or Scenario
-        A shipped name, a scenario TOML path or a Scenario; the overrides (``controller`` to
-        ``seed``) are those of :func:`configure`.
+        A shipped name, a scenario TOML path or a Scenario; ``options`` are the run
+        specification's, as for :func:`configure` (an unknown one is refused).
     plant : {"mujoco", "amm"}
         The MuJoCo arm, or the assumed-mode model in the same loop (paper fidelity only).
     fused : bool
@@ -155,14 +146,13 @@ def run(scenario: str | os.PathLike | Scenario, *, controller: str | None = None
         comparator on the MuJoCo plant, either fidelity); False forces the general path.
     progress : callable, optional
         ``progress(label, t_s, total_s)``, see the module's docstring.
-    **controller_options
-        Fields of the controller's configuration, e.g. ``switching="sgn"``.
 
     Returns
     -------
     RunResult
         ``.log`` (the schema's arrays plus ``steps``, ``wall_time_s``, ``model_xml``),
-        ``.metrics`` (the keys of ``metrics.json``), ``.save(out_dir)``.
+        ``.metrics`` (the keys of ``metrics.json``, ``spec`` among them: the resolved
+        options, the designer's and the plant's side), ``.save(out_dir)``.
 
     Raises
     ------
@@ -170,11 +160,9 @@ def run(scenario: str | os.PathLike | Scenario, *, controller: str | None = None
         Bad input (before the run) or a run that diverges (:class:`DivergenceError`, whose
         ``.log`` holds the rows that ran).
     """
-    s = configure(scenario, controller=controller, fidelity=fidelity, preset=preset,
-                  payload_kg=payload_kg, segments=segments, duration_s=duration_s, seed=seed)
+    s = configure(scenario, **options)
     _check_plant(s, plant)
-    return run_once(s, plant=plant, fused=fused, progress=progress,
-                    controller_options=controller_options)
+    return run_once(s, plant=plant, fused=fused, progress=progress)
 
 
 def _base(base, progress, run_kwargs, compare_amm=False) -> RunResult:
@@ -184,10 +172,10 @@ def _base(base, progress, run_kwargs, compare_amm=False) -> RunResult:
             raise HdfrmsError(f"options {sorted(run_kwargs)} apply to a new run, not to a "
                               "RunResult")
         return base
-    overrides = {k: run_kwargs.pop(k) for k in _OVERRIDES if k in run_kwargs}
-    s = configure(base, **overrides)
-    _check_plant(s, run_kwargs.get("plant", "mujoco"), compare_amm)
-    return run(s, progress=progress, **run_kwargs)
+    how = {k: run_kwargs.pop(k) for k in _HOW if k in run_kwargs}
+    s = configure(base, **run_kwargs)
+    _check_plant(s, how.get("plant", "mujoco"), compare_amm)
+    return run(s, progress=progress, **how)
 
 
 def compare_amm(base: RunResult | str | os.PathLike | Scenario, *,
@@ -268,7 +256,7 @@ def compare_switching(base: RunResult | str | os.PathLike | Scenario, *,
 def study(scenario: str | os.PathLike | Scenario, *, compare_amm: bool = False,
           compare_switching: bool = False, out_dir: str | os.PathLike | None = None,
           video: bool = False, exaggeration: float = 1.0, progress: Progress | None = None,
-          **run_kwargs) -> RunResult:
+          overwrite: bool = False, **run_kwargs) -> RunResult:
     """A run and every comparison that applies, saved to ``out_dir`` if given: what
     ``hdfrms run`` (and ``hdfrms demo``) does.
 
@@ -283,8 +271,8 @@ def study(scenario: str | os.PathLike | Scenario, *, compare_amm: bool = False,
     out_dir : path, optional
         Checked (created if needed) before anything runs; the run and its comparisons are
         saved there (:meth:`RunResult.save`).
-    video, exaggeration
-        For :meth:`RunResult.save`.
+    video, exaggeration, overwrite
+        For :meth:`RunResult.save` (checked before the run).
     progress : callable, optional
 
     Returns
@@ -294,40 +282,50 @@ def study(scenario: str | os.PathLike | Scenario, *, compare_amm: bool = False,
         apply) and ``.files`` (the files written, when ``out_dir`` is given).
     """
     from hdfrms_mj.outputs.files import check_output_dir
+    from hdfrms_mj.runs.spec import outputs
 
-    overrides = {k: run_kwargs.pop(k) for k in _OVERRIDES if k in run_kwargs}
-    s = configure(scenario, **overrides)
-    _check_plant(s, run_kwargs.get("plant", "mujoco"), compare_amm)
-    exaggeration = inputs.exaggeration(exaggeration)
+    out = outputs(video=video, exaggeration=exaggeration, compare_amm=compare_amm,
+                  compare_switching=compare_switching)
+    how = {k: run_kwargs.pop(k) for k in _HOW if k in run_kwargs}
+    s = configure(scenario, **run_kwargs)
+    _check_plant(s, how.get("plant", "mujoco"), out.compare_amm)
     if out_dir is not None:  # every file it may write, checked before the run
-        check_output_dir(out_dir, run_file_names(video, COMPARISON_FILES))
-    result = run(s, progress=progress, **run_kwargs)
-    if compare_amm:
+        check_output_dir(out_dir, run_file_names(out.video, COMPARISON_FILES), overwrite)
+    result = run(s, progress=progress, **how)
+    if out.compare_amm:
         result.comparisons.append(amm_comparison(result, progress))
     if s.comparator:
         result.comparisons.append(controller_comparison(result, s.comparator, progress))
-    if compare_switching and result.metrics["controller"] != "pid":
+    if out.compare_switching and result.metrics["controller"] != "pid":
         result.comparisons.append(switching_comparison(result, progress))
     if out_dir is not None:
-        result.save(out_dir, video=video, exaggeration=exaggeration, progress=progress)
+        result.save(out_dir, video=out.video, exaggeration=out.exaggeration,
+                    progress=progress, overwrite=overwrite)
     return result
 
 
 def learning_study(scenario: str | os.PathLike | Scenario = "adp-learning", *,
                    payload_kg: float | None = None, duration_s: float | None = None,
                    out_dir: str | os.PathLike | None = None,
-                   progress: Progress | None = None) -> dict:
+                   progress: Progress | None = None, overwrite: bool = False,
+                   **options) -> dict:
     """The critic's learning study (:mod:`hdfrms_mj.runs.learning`): learning, frozen,
     optimal start and the paper's gradient law; with ``out_dir``, its figures and
-    learning_metrics.json (:mod:`hdfrms_mj.outputs.learning_plots`)."""
+    learning_metrics.json (:mod:`hdfrms_mj.outputs.learning_plots`), paths in ``["files"]``.
+    ``options``: the run specification's, as for :func:`configure` (``window_s=2.0``)."""
     from hdfrms_mj.runs.learning import learning_study as study_runs
 
+    if options:
+        scenario = configure(scenario, **options)
+    if out_dir is not None:  # new or empty (or overwrite), before the runs
+        from hdfrms_mj.outputs.learning_plots import check_learning_folder
+        check_learning_folder(out_dir, overwrite)
     result = study_runs(scenario, payload_kg=payload_kg, duration_s=duration_s,
                         progress=progress)
     if out_dir is not None:
         from hdfrms_mj.outputs.learning_plots import write_learning_outputs
 
-        write_learning_outputs(result, out_dir)
+        result["files"] = write_learning_outputs(result, out_dir, overwrite)
     return result
 
 

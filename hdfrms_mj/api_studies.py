@@ -82,14 +82,16 @@ def _workers(value) -> int | None:
 
 def sweep(file: PathLike, out_dir: PathLike, *, workers: int | None = None,
           address: str | None = None, resume: bool = False,
-          announce: Callable[[str], None] | None = None) -> SweepResult:
+          announce: Callable[[str], None] | None = None,
+          overwrite: bool = False) -> SweepResult:
     """Run a sweep file (or a shipped study: robustness, segments, critic-starts) on Ray
     into ``out_dir``: ``workers`` local workers (default: this machine's cores) or, with
     ``address`` (auto, HOST:PORT, ray://HOST:PORT), tasks in flight on that cluster;
     ``resume`` goes on with the sweep in ``out_dir``. Checked in this order, so that a bad
     input writes nothing: Ray installed, the file (every run built), ``workers``, the folder
     (another sweep there is refused), the cluster's address; ``announce(line)`` is called
-    once the runs start."""
+    once the runs start. Without ``resume`` the folder must be new or empty, or
+    ``overwrite`` empties it when the runs start."""
     from hdfrms_mj.sweep import engine, report, store
     from hdfrms_mj.sweep.spec import describe, load_sweep
 
@@ -99,13 +101,13 @@ def sweep(file: PathLike, out_dir: PathLike, *, workers: int | None = None,
     fingerprint = spec.fingerprint(runs)
     workers = _workers(workers)
     out = Path(out_dir)
-    done = store.check_out(out, fingerprint, bool(resume))
+    done = store.check_out(out, fingerprint, bool(resume), overwrite)
     pending = [r for r in runs if r.run_id not in done]
     stats = {"elapsed_s": 0.0, "failures": [], "workers": 0, "written": 0}
     if pending:
         with engine.session(workers, address) as ray:
             n = workers or (engine.cluster_cpus(ray) if address else engine.local_cpus())
-            store.start(out, describe(spec) | {"fingerprint": fingerprint})
+            store.start(out, describe(spec) | {"fingerprint": fingerprint}, overwrite)
             writer = store.RowWriter(out, done)
             if announce is not None:
                 announce(f"sweep {spec.name}: {spec.count} runs, {len(done)} already done "
@@ -143,11 +145,12 @@ class Baselines:
     def as_dict(self) -> dict:
         return self.results
 
-    def save(self, out_dir: PathLike) -> list[Path]:
-        """baselines.json and baselines.md in ``out_dir``, both or neither."""
+    def save(self, out_dir: PathLike, overwrite: bool = False) -> list[Path]:
+        """baselines.json and baselines.md in ``out_dir``, both or neither (a folder that is
+        not empty: refused unless ``overwrite``)."""
         from hdfrms_mj.outputs.files import output_folder, write_json, write_text
 
-        with output_folder(out_dir, ["baselines.json", "baselines.md"]) as out:
+        with output_folder(out_dir, ["baselines.json", "baselines.md"], overwrite) as out:
             return [write_json(out / "baselines.json", self.results),
                     write_text(out / "baselines.md", self.text())]
 
@@ -164,7 +167,8 @@ def _count(value, what: str, lo: int, hi: int) -> int:
 
 def baselines(task: str = "track", *, seeds: int = 5, steps: int = 0,
               policies: tuple[str, ...] | None = None, agent_seeds: int | None = None,
-              out_dir: PathLike | None = None, time_limit: float | None = None) -> Baselines:
+              out_dir: PathLike | None = None, time_limit: float | None = None,
+              overwrite: bool = False) -> Baselines:
     """Each reference policy (random, pid, composite; the SAC agent trained ``steps`` agent
     steps per seed where ``steps`` > 0) for one episode per seed 0 .. seeds-1 on ``task``;
     ``time_limit`` (s) shortens every episode; saved to ``out_dir`` if given."""
@@ -187,10 +191,10 @@ def baselines(task: str = "track", *, seeds: int = 5, steps: int = 0,
     if time_limit is not None:
         time_limit = inputs.duration_s(time_limit, "time_limit")
     if out_dir is not None:
-        check_output_dir(out_dir, ["baselines.json", "baselines.md"])
+        check_output_dir(out_dir, ["baselines.json", "baselines.md"], overwrite)
     result = Baselines(run(task, seeds, None, policies, steps, time_limit, agent_seeds))
     if out_dir is not None:
-        result = replace(result, files=tuple(result.save(out_dir)))
+        result = replace(result, files=tuple(result.save(out_dir, overwrite)))
     return result
 
 
@@ -207,11 +211,12 @@ class LearningStarts:
     def as_dict(self) -> dict:
         return self.found
 
-    def save(self, out_dir: PathLike) -> list[Path]:
-        """starts.json in ``out_dir``."""
+    def save(self, out_dir: PathLike, overwrite: bool = False) -> list[Path]:
+        """starts.json in ``out_dir`` (a folder that is not empty: refused unless
+        ``overwrite``)."""
         from hdfrms_mj.outputs.files import output_folder, write_json
 
-        with output_folder(out_dir, ["starts.json"]) as out:
+        with output_folder(out_dir, ["starts.json"], overwrite) as out:
             return [write_json(out / "starts.json", self.found)]
 
     def text(self) -> str:
@@ -227,7 +232,7 @@ class LearningStarts:
 
 def learning_starts(scenario="adp-learning", starts: str | list[str] = "random:0", *,
                     payload_kg: float | None = None, duration_s: float | None = None,
-                    out_dir: PathLike | None = None) -> LearningStarts:
+                    out_dir: PathLike | None = None, overwrite: bool = False) -> LearningStarts:
     """The learning study's scenario from each critic start of ``starts`` (a list, or its
     text as ``hdfrms learning --starts`` takes it: ``random:0..9,zero,scaled:-1``); saved
     to ``out_dir`` (starts.json) if given."""
@@ -236,20 +241,45 @@ def learning_starts(scenario="adp-learning", starts: str | list[str] = "random:0
 
     names = parse_starts(starts) if isinstance(starts, str) else list(starts)
     if out_dir is not None:
-        check_output_dir(out_dir, ["starts.json"])
+        check_output_dir(out_dir, ["starts.json"], overwrite)
     result = LearningStarts(start_sweep(scenario, names, payload_kg=payload_kg,
                                         duration_s=duration_s))
     if out_dir is not None:
-        result = replace(result, files=tuple(result.save(out_dir)))
+        result = replace(result, files=tuple(result.save(out_dir, overwrite)))
     return result
 
 
-def demo(out_dir: PathLike = "videos/demo", *, exaggeration: float = 1.0,
-         duration_s: float | None = None, progress=None) -> RunResult:
+DEMO_OUT = "videos/demo"
+
+
+def demo(out_dir: PathLike = DEMO_OUT, *, exaggeration: float = 1.0,
+         duration_s: float | None = None, progress=None, overwrite: bool = False,
+         announce: Callable[[str], None] | None = None, **options) -> RunResult:
     """The headline run (``hdfrms demo``): uncertain-600kg with the composite controller,
     the same run with sgn switching for currents_sat_vs_sgn.png, and video.mp4, saved to
-    ``out_dir``: :func:`hdfrms_mj.api.study`'s RunResult."""
+    ``out_dir``: :func:`hdfrms_mj.api.study`'s RunResult (``options``: the run
+    specification's, as for :func:`hdfrms_mj.api.configure`). A folder that is not empty
+    is refused unless ``overwrite``, but for the default folder holding nothing but a
+    previous demo's files, which are replaced (``announce(line)`` says so)."""
     from hdfrms_mj import api
+    from hdfrms_mj.outputs.files import own_folder
+    from hdfrms_mj.runs.results import run_file_names
 
+    if own_folder(out_dir, DEMO_OUT, run_file_names(True, ["currents_sat_vs_sgn.png"])):
+        overwrite = True
+        if announce is not None:
+            announce(f"demo: replacing the previous demo's files in {out_dir}")
     return api.study("uncertain-600kg", compare_switching=True, out_dir=out_dir, video=True,
-                     exaggeration=exaggeration, progress=progress, duration_s=duration_s)
+                     exaggeration=exaggeration, progress=progress, duration_s=duration_s,
+                     overwrite=overwrite, **options)
+
+
+# -- warmup ---------------------------------------------------------------------------------
+
+def warmup(say: Callable[[str], None] | None = None) -> float:
+    """Compile (or load from numba's cache) every kernel of the package, by a moment's run of
+    each shipped path (``hdfrms warmup``; :mod:`hdfrms_mj.warmup`); ``say(line)`` after each
+    path. Returns the seconds it took."""
+    from hdfrms_mj.warmup import warmup as run_paths
+
+    return run_paths(say or (lambda _: None))

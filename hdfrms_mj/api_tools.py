@@ -166,6 +166,11 @@ class Validation:
 
         return write_json(path, self.as_dict())
 
+    @property
+    def files(self) -> list[Path]:  # the report's files (none without ``report_dir``)
+        from hdfrms_mj.outputs.validation_report import REPORT_FILES
+        return [] if self.report_dir is None else [self.report_dir / n for n in REPORT_FILES]
+
     def text(self) -> str:
         """The Markdown summary ``hdfrms validate`` prints (and writes as summary.md)."""
         from hdfrms_mj.outputs.validation_report import summary_markdown
@@ -175,16 +180,21 @@ class Validation:
 
 def validate(preset="paper", *, report_dir: PathLike | None = None,
              json_path: PathLike | None = None,
-             progress: Callable[[str], None] | None = None) -> Validation:
+             progress: Callable[[str], None] | None = None,
+             overwrite: bool = False) -> Validation:
     """Every validation record of ``preset``; with ``report_dir``, plots and summary.md
-    there; ``progress(message)`` after each stage (frequencies, each payload's responses)."""
-    from hdfrms_mj.outputs.files import ensure_writable_dir
+    there (a folder that is not empty is refused unless ``overwrite``); ``progress(message)``
+    after each stage (frequencies, each payload's responses)."""
+    from hdfrms_mj.outputs import files
+    from hdfrms_mj.outputs.validation_report import REPORT_FILES
     from hdfrms_mj.tools import validate as records
 
     loaded = _preset(preset)
     target = _json_target(json_path)
-    folder = None if report_dir is None else ensure_writable_dir(report_dir)
-    found = records.run(loaded, folder, progress=progress)
+    folder = None if report_dir is None else files.ensure_writable_dir(  # new or empty
+        files.check_output_dir(report_dir, REPORT_FILES, overwrite))
+    with files.overwriting(files.overwrite_requested(overwrite)):
+        found = records.run(loaded, folder, progress=progress)
     result = Validation(found["preset"], tuple(found["frequencies"]),
                         tuple(found["responses"]), found["wall_time_s"], folder)
     if target is not None:
@@ -217,7 +227,8 @@ class RigResult:
     def file_names(self) -> list[str]:
         return list(RIG_FILES) + (["reference.npz"] if self.reference is not None else [])
 
-    def save(self, out_dir: PathLike, json_path: PathLike | None = None) -> list[Path]:
+    def save(self, out_dir: PathLike, json_path: PathLike | None = None,
+             overwrite: bool = False) -> list[Path]:
         """rig.npz, rig.json, rig.png (and reference.npz) in ``out_dir``, the summary also
         to ``json_path``: all of them or none; returns the files written."""
         import numpy as np
@@ -226,7 +237,7 @@ class RigResult:
         from hdfrms_mj.outputs.rig_plot import plot_rig
 
         names = self.file_names()
-        with output_folder(out_dir, names) as out:
+        with output_folder(out_dir, names, overwrite) as out:
             if self.reference is not None:
                 atomic_write(out / "reference.npz",
                              lambda p: np.savez(p, **self.reference.as_arrays()))
@@ -262,11 +273,13 @@ def _check_rig_steps(duration_s: float, dt_s: float) -> None:
 
 
 def rig(file: PathLike, *, dt_s: float | None = None, reference: bool = False,
-        out_dir: PathLike | None = None, json_path: PathLike | None = None) -> RigResult:
+        out_dir: PathLike | None = None, json_path: PathLike | None = None,
+        overwrite: bool = False) -> RigResult:
     """The one-cylinder test rig of a TOML file (examples/rig_boom.toml) in the compiled
     plant step, ``dt_s`` in place of the file's ``[run] dt_s``; with ``reference``, also the
     ideal rig's equations solved by SciPy (Radau) and the largest differences; saved to
-    ``out_dir`` (and the summary to ``json_path``) if given, every file checked first."""
+    ``out_dir`` (and the summary to ``json_path``) if given, every file checked first (a
+    folder that is not empty is refused unless ``overwrite``)."""
     import numpy as np
 
     from hdfrms_mj.outputs.files import check_output_dir
@@ -283,7 +296,7 @@ def rig(file: PathLike, *, dt_s: float | None = None, reference: bool = False,
         raise HdfrmsError("--reference solves the ideal rig only: remove the optional effects")
     names = list(RIG_FILES) + (["reference.npz"] if reference else [])
     if out_dir is not None:
-        check_output_dir(out_dir, names)  # before the run
+        check_output_dir(out_dir, names, overwrite)  # before the run
     json_path = _json_target(json_path)
     run = tool.simulate(spec, dt_s)
     summary = tool.summary(run)  # us per step beside a bare mj_step of the same model
@@ -296,7 +309,7 @@ def rig(file: PathLike, *, dt_s: float | None = None, reference: bool = False,
                                                      np.abs(run.p2 - ref.p2).max()))
     result = RigResult(spec, run, ref, summary)
     if out_dir is not None:
-        result = replace(result, files=tuple(result.save(out_dir, json_path)))
+        result = replace(result, files=tuple(result.save(out_dir, json_path, overwrite)))
     elif json_path is not None:
         from hdfrms_mj.outputs.files import write_json
 
@@ -384,3 +397,4 @@ def view(log_path: PathLike, *, host: str = "127.0.0.1", port: int = 0,
     log = load_run_log(log_path)
     serve(log, os.fspath(log_path), host=host, port=port, open_browser=open_browser,
           playing=playing)
+

@@ -71,4 +71,6 @@ def cmd_baselines(args) -> int:
                            policies=args.policies, agent_seeds=args.agent_seeds,
                            out_dir=args.out)
     print(result.text(), end="")
+    if result.files:
+        print("wrote " + ", ".join(str(p) for p in result.files))
     return 0

@@ -15,11 +15,12 @@ import sys
 
 from hdfrms_mj import inputs
 from hdfrms_mj.arguments import (
+    add_output_options,
+    add_warmup_parser,
     duration,
     exaggeration,
     json_file,
     mp4_file,
-    nonnegative,
     output_dir,
     payload_kg,
     port,
@@ -33,6 +34,7 @@ from hdfrms_mj.baselines_cli import TASKS, add_baselines_parser
 from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.learning_cli import add_learning_parser
 from hdfrms_mj.outputs.progress import ProgressBars
+from hdfrms_mj.outputs.reports import print_written as _print_written
 from hdfrms_mj.sweep_cli import add_sweep_parser
 
 CONTROLLERS = ("composite", "asmc", "pid")
@@ -51,7 +53,7 @@ def _print_run(result) -> None:
     s, m = result.scenario, result.metrics
     print(f"{s.name}: controller {m['controller']}, {s.preset} preset, {s.fidelity} fidelity")
     print(metrics_text(m, s.fidelity))
-    print("wrote " + ", ".join(str(p) for p in result.files))
+    _print_written(result.files)
 
 
 # -- commands --------------------------------------------------------------------------------
@@ -72,10 +74,10 @@ def cmd_scenarios(args) -> int:
 def cmd_run(args) -> int:
     """One scenario with the comparisons asked for: :func:`hdfrms_mj.api.study`."""
     from hdfrms_mj import api
+    from hdfrms_mj.run_options import spec_options
 
     options = {"switching": "sgn"} if args.sgn else {}
-    options.update({k: getattr(args, k) for k in ("critic_init", "critic_law", "learning_rate")
-                    if getattr(args, k, None) is not None})
+    options.update(spec_options(args))
     with ProgressBars() as bars:
         result = api.study(
             args.scenario, controller=args.controller, fidelity=args.fidelity,
@@ -91,14 +93,17 @@ def cmd_run(args) -> int:
 def cmd_demo(args) -> int:
     """The headline run: uncertain-600kg, video, sat against sgn."""
     from hdfrms_mj import api
+    from hdfrms_mj.run_options import spec_options
 
+    options = spec_options(args)  # checked before the demo says what it runs
+    api.configure("uncertain-600kg", duration_s=args.duration, **options)
     print("demo: scenario uncertain-600kg (composite control, 600 kg, uncertainties), then "
           "the same run with sgn switching for currents_sat_vs_sgn.png, then video.mp4",
           flush=True)
-    with ProgressBars() as bars:
-        result = api.study("uncertain-600kg", compare_switching=True, out_dir=args.out,
-                           video=True, exaggeration=args.exaggeration, progress=bars,
-                           duration_s=args.duration)
+    with ProgressBars() as bars:  # the default folder: a previous demo's files are replaced
+        result = api.demo(args.out, exaggeration=args.exaggeration, progress=bars,
+                          duration_s=args.duration,
+                          announce=lambda line: print(line, flush=True), **options)
     _print_run(result)
     return 0
 
@@ -123,7 +128,7 @@ def cmd_table4(args) -> int:
                            duration_s=args.duration)
     print(table4_text(table.as_dict()))
     if args.json:
-        table.save(args.json)
+        _print_written([table.save(args.json)])
     return 0
 
 
@@ -134,6 +139,7 @@ def cmd_bench(args) -> int:
     result = api.bench(steps=args.steps, suite=args.suite, sweep=args.sweep, task=args.task,
                        json_path=args.json)
     print(result.text())
+    _print_written([args.json] if args.json else [])
     return 0
 
 
@@ -153,6 +159,7 @@ def cmd_feasibility(args) -> int:
 
     report = api.feasibility(args.preset, args.payload, json_path=args.json)
     print(report.text())
+    _print_written([args.json] if args.json else [])
     return 0
 
 
@@ -163,6 +170,7 @@ def cmd_validate(args) -> int:
     result = api.validate(args.preset, report_dir=args.report, json_path=args.json,
                           progress=lambda msg: print(f"  {msg}", flush=True))
     print(result.text())
+    _print_written(result.files + ([args.json] if args.json else []))
     return 0
 
 
@@ -220,13 +228,11 @@ def _run_options(p: argparse.ArgumentParser, with_scenario: bool = True) -> None
                        help="also run with sgn and plot the currents against sat")
         p.add_argument("--plant", choices=PLANTS, default="mujoco",
                        help="mujoco (default) or amm: the assumed-mode model in the same loop")
-        p.add_argument("--critic-init", help="critic start: optimal, paper, zero, scaled:K, "
-                       "random:SEED (controllers/critic_learning.py)")
-        p.add_argument("--critic-law", choices=("gradient", "ls"), help="critic learning law")
-        p.add_argument("--learning-rate", type=nonnegative,
-                       help="critic learning rate (0 freezes)")
         p.add_argument("--compare-amm", action="store_true",
                        help="also run on the AMM plant and plot the two (plants.png)")
+    from hdfrms_mj.run_options import add_spec_arguments
+
+    add_spec_arguments(p)
     p.add_argument("--exaggeration", type=exaggeration, default=1.0,
                    help="deflection factor in the video (0 < x <= 1000)")
 
@@ -270,7 +276,7 @@ def _demo_parser(sub) -> None:
     p = sub.add_parser("demo", help="the headline run: 600 kg, uncertainty, composite control")
     _run_options(p, with_scenario=False)
     p.add_argument("--out", type=output_dir, default="videos/demo",
-                   help="output folder (default videos/demo)")
+                   help="output folder (default videos/demo: a re-run replaces its files)")
     p.add_argument("--duration", type=duration,
                    help="simulated seconds (default the scenario's 10; shorter for a quick look)")
     p.set_defaults(func=cmd_demo)
@@ -348,7 +354,7 @@ def _validate_parser(sub) -> None:
 COMMANDS = (_model_parser, _feasibility_parser, _scenarios_parser, _run_parser,
             add_learning_parser, _demo_parser, _render_parser, _view_parser, _table4_parser,
             _bench_parser, add_baselines_parser, add_sweep_parser, _rig_parser,
-            _validate_parser)
+            _validate_parser, add_warmup_parser)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -357,6 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for add in COMMANDS:
         add(sub)
+    add_output_options(sub)  # --overwrite on every command with an output folder
     return parser
 
 
@@ -370,8 +377,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     from hdfrms_mj.mujoco_warnings import collected
-
-    with collected() as warned:  # MuJoCo's warnings join the one line, not printed raw
+    from hdfrms_mj.outputs.files import overwriting
+    from hdfrms_mj.outputs.progress import announce_compiles
+    announce_compiles(args.command)  # one line when numba compiles (not scenarios, view)
+    # MuJoCo's warnings join the one line, not printed raw; --overwrite for this command
+    with collected() as warned, overwriting(getattr(args, "overwrite", False)):
         try:
             code = int(args.func(args) or 0)
         except HdfrmsError as exc:

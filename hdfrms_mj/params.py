@@ -173,16 +173,16 @@ class Preset:
             else:
                 out[key] = value
         raw = {"name": self.name}
-        for table in _TABLES:
+        for table in TABLES:
             obj = out.get(table, getattr(self, table))
             if not dataclasses.is_dataclass(obj):
-                raise HdfrmsError(f"Preset.replace: [{table}] must be a {_TABLES[table].__name__}")
+                raise HdfrmsError(f"Preset.replace: [{table}] must be a {TABLES[table].__name__}")
             raw[table] = {f.name: getattr(obj, f.name) for f in fields(obj)}
         raw["name"] = out.get("name", self.name)
         return preset_from_dict(raw, f"{inputs.printable(self.name)} (replaced)")
 
 
-_TABLES = {
+TABLES = {
     "mechanism": Mechanism,
     "fluid": Fluid,
     "motor": Motor,
@@ -308,13 +308,13 @@ def _cross_checks(source: str, p: Preset) -> None:
 def preset_from_dict(raw: dict, source: str = "<dict>") -> Preset:
     """Validate a parsed TOML document and build a :class:`Preset`."""
     for table in raw:
-        if table not in _TABLES and table != "name":
+        if table not in TABLES and table != "name":
             raise HdfrmsError(
                 f"preset {source}: unknown table [{inputs.printable(table)}] "
-                f"(known: {', '.join(_TABLES)})"
+                f"(known: {', '.join(TABLES)})"
             )
     tables = {}
-    for table, cls in _TABLES.items():
+    for table, cls in TABLES.items():
         if table not in raw:
             raise HdfrmsError(f"preset {source}: missing table [{table}]")
         tables[table] = _build_table(source, table, cls, raw[table])

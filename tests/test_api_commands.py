@@ -53,7 +53,7 @@ def test_every_command_has_an_api_function():
     commands = next(a for a in parser._actions if a.dest == "command").choices  # noqa: SLF001
     missing = [c for c in commands
                if not callable(getattr(api, c, None) or getattr(api, f"{c}_study", None))]
-    assert missing == [] and len(commands) == 14
+    assert missing == [] and len(commands) == 15
     assert {"sweep", "rig", "validate", "bench", "feasibility", "baselines", "model",
             "view", "demo", "learning_starts"} <= set(api.__all__)
 
@@ -63,7 +63,8 @@ CLI_MODULES = ("cli", "arguments", "baselines_cli", "learning_cli", "sweep_cli")
 # its own argument modules, the progress bars and the text reports it prints with
 CLI_MAY_IMPORT = {"hdfrms_mj", "hdfrms_mj.api", "hdfrms_mj.errors", "hdfrms_mj.inputs",
                   "hdfrms_mj.outputs.progress", "hdfrms_mj.outputs.reports",
-                  "hdfrms_mj.outputs.files", "hdfrms_mj.mujoco_warnings"} | {
+                  "hdfrms_mj.outputs.files", "hdfrms_mj.mujoco_warnings",
+                  "hdfrms_mj.run_options"} | {
     f"hdfrms_mj.{m}" for m in CLI_MODULES}
 
 
@@ -105,12 +106,12 @@ def test_feasibility_returns_what_it_prints(tmp_path, capsys, monkeypatch):
     out = tmp_path / "f.json"
     printed = _printed(capsys, ["feasibility", "--preset", "feasible", "--json", str(out)])
     report = got[0]
-    assert printed == report.text() + "\n"
+    assert printed == report.text() + f"\nwrote {out}\n"  # the file it wrote, last
     assert json.loads(out.read_text()) == report.as_dict()
     for j in report.joints:  # the numbers printed are the report's
         assert f"{j.max_demand_nm / 1e3:>9.1f} kNm" in printed
         assert f"current needed {j.max_current_a:7.3f} A" in printed
-    assert printed.strip().endswith(f"feasible: {str(report.feasible).lower()}")
+    assert report.text().strip().endswith(f"feasible: {str(report.feasible).lower()}")
     again = api.feasibility("feasible", 600.0)  # deterministic: a call of its own agrees
     assert again.as_dict() == report.as_dict() and again.text() == report.text()
 
@@ -145,7 +146,7 @@ def test_validate_returns_what_it_prints(tmp_path, capsys, monkeypatch):
     progress, _, summary = printed.partition("# Link 3 validation")
     assert progress.splitlines() == ["  frequencies done", "  time responses at 0 kg done",
                                      "  time responses at 600 kg done"]
-    assert "# Link 3 validation" + summary == result.text() + "\n"
+    assert "# Link 3 validation" + summary == result.text() + f"\nwrote {out}\n"
     assert json.loads(out.read_text()) == result.as_dict()
     pinned = next(r for r in result.frequencies if r["boundary"] == "pinned"
                   and r["payload_kg"] == 0.0 and r["mode"] == 1 and r["segments"] == 5)
@@ -159,7 +160,7 @@ def test_bench_returns_what_it_prints(tmp_path, capsys, monkeypatch):
     out = tmp_path / "bench.json"
     printed = _printed(capsys, ["bench", "--steps", "50", "--json", str(out)])
     result = got[0]
-    assert result.kind == "loop" and printed == result.text() + "\n"
+    assert result.kind == "loop" and printed == result.text() + f"\nwrote {out}\n"
     assert json.loads(out.read_text()) == json.loads(json.dumps(result.as_dict()))
     for row in result.numbers["runs"] + result.numbers["physical_runs"]:
         assert (f"N = {row['segments']:>2}: bare mj_step {row['bare_us_per_step']:6.1f} us, "
@@ -190,7 +191,8 @@ def test_baselines_return_what_they_print(tmp_path, capsys, monkeypatch):
     printed = _printed(capsys, ["baselines", "--seeds", "2", "--policies", "random,pid",
                                 "--out", str(out)])
     result = got[0]
-    assert printed == result.text() == (out / "baselines.md").read_text()
+    assert printed == result.text() + "wrote " + ", ".join(str(p) for p in result.files) + "\n"
+    assert result.text() == (out / "baselines.md").read_text()
     assert json.loads((out / "baselines.json").read_text()) == json.loads(
         json.dumps(result.as_dict()))
     assert [p.name for p in result.files] == ["baselines.json", "baselines.md"]

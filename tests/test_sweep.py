@@ -142,16 +142,16 @@ def test_preset_parameter_axis_goes_through_the_preset_loader(tmp_path):
 
 
 @pytest.mark.parametrize("sweep_keys, axes, words", [
-    ("", "payload = [0, 300]", "axis 'payload': unknown axis"),
+    ("", "payload = [0, 300]", "axis 'payload': unknown option 'payload'"),
     ("", "payload_kg = []", "axis 'payload_kg': is empty"),
     ("", "\"fluid.bulk_modulus = [1e9]", "not valid TOML"),
     ("", "\"fluid.bulk_moduls_pa\" = [1e9]", "unknown preset path 'fluid.bulk_moduls_pa'"),
     ("", "\"fluids.bulk_modulus_pa\" = [1e9]", "no table [fluids]"),
     ("", "payload_kg = {distribution = \"uniform\", low = 0, high = 600}", "needs a count"),
-    ("", "segments = [5, 7.5]", "value 7.5 must be an integer"),
-    ("", "payload_kg = [\"heavy\"]", "value 'heavy' must be a number"),
-    ("", "payload_kg = [-5]", "value -5.0 must be at least 0"),
-    ("", "controller = [\"lqr\"]", "must be one of composite, asmc, pid"),
+    ("", "segments = [5, 7.5]", "segments = 7.5 must be an integer"),
+    ("", "payload_kg = [\"heavy\"]", "payload_kg = 'heavy' must be a number"),
+    ("", "payload_kg = [-5]", "payload_kg = -5 kg must be at least 0 and at most 2000 kg"),
+    ("", "controller = [\"lqr\"]", "unknown controller 'lqr' (known: composite, asmc, pid)"),
     ("", "\"fluid.bulk_modulus_pa\" = [-1e9]", "bulk_modulus_pa = -1000000000.0 must be positive"),
     ("", "payload_kg = {distribution = \"uniform\", low = 0, high = 600, count = 9000}\n"
          "segments = [5, 10]", "18000 runs exceed max_runs = 10000"),
@@ -458,7 +458,7 @@ def test_a_run_alone_reports_its_own_failure_as_a_row():
     assert row["status"] == "ok" and row["metrics"]["steps"] == 500
     with pytest.raises(HdfrmsError, match="critic_start needs the composite"):
         sweep_from_dict({"sweep": {"scenario": "nominal-0kg"},
-                         "axes": {"controller": ["pid"], "critic_start": [0.5]}})
+                         "axes": {"controller": ["pid"], "critic_start": ["scaled:0.5"]}})
 
 
 @pytest.mark.slow

@@ -73,23 +73,22 @@ def run_file_names(video: bool = False, comparison_files=()) -> list[str]:
 
 @dataclass
 class RunResult:
-    """One run: ``scenario`` (with its overrides), ``log`` (schema key -> array, plus
-    ``steps``, ``wall_time_s``, ``model_xml``), ``metrics`` (the keys of ``metrics.json``),
-    how it ran (``plant``, ``fused``, ``controller_options``), the ``comparisons`` made beside
-    it and the ``files`` its last :meth:`save` wrote."""
+    """One run: ``scenario`` (the run specification, every option applied), ``log`` (schema
+    key -> array, plus ``steps``, ``wall_time_s``, ``model_xml``), ``metrics`` (the keys of
+    ``metrics.json``), how it ran (``plant``, ``fused``), the ``comparisons`` made beside it
+    and the ``files`` its last :meth:`save` wrote."""
 
     scenario: Scenario
     log: dict
     metrics: dict
     plant: str = "mujoco"
     fused: bool = True
-    controller_options: dict = field(default_factory=dict)
     comparisons: list[Comparison] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
 
     def save(self, out_dir: str | os.PathLike, video: bool = False,
              exaggeration: float = 1.0, comparisons: list[Comparison] | None = None,
-             progress: Progress | None = None) -> list[Path]:
+             progress: Progress | None = None, overwrite: bool = False) -> list[Path]:
         """Write ``metrics.json`` (with the comparisons' entries), ``log.npz``, the four
         run plots, each comparison's plot and, with ``video``, ``video.mp4`` (link-3
         deflection times ``exaggeration``) into ``out_dir`` (created if needed).
@@ -97,7 +96,8 @@ class RunResult:
         Returns the paths written (also kept in ``.files``); ``comparisons`` defaults to
         ``.comparisons``; ``progress("render", t_s, total_s)`` while the video is written.
         Every file is checked before the first is written, and a failure removes what this
-        call wrote (and the folder, if it made it).
+        call wrote (and the folder, if it made it). A folder that is not empty is refused
+        unless ``overwrite``: then what was in it is removed as the new files go in.
         """
         from hdfrms_mj.outputs.files import output_folder, write_json
         from hdfrms_mj.outputs.plots import write_run_plots
@@ -105,7 +105,7 @@ class RunResult:
 
         comparisons = self.comparisons if comparisons is None else list(comparisons)
         names = run_file_names(video, [c.file_name for c in comparisons])
-        with output_folder(out_dir, names) as out:
+        with output_folder(out_dir, names, overwrite) as out:
             metrics = dict(self.metrics)
             for c in comparisons:
                 metrics[c.name] = c.metrics
@@ -116,7 +116,8 @@ class RunResult:
 
                 write_run_video(self.log, out / "video.mp4", exaggeration, progress)
                 written.append(out / "video.mp4")
-            save_run_log(out / "log.npz", self.log, self.scenario.name)
+            save_run_log(out / "log.npz", self.log, self.scenario.name,
+                         self.metrics.get("spec"))
             written += write_run_plots(self.log, out, f"{self.scenario.name} "
                                                       f"({self.metrics['controller']})")
             write_json(out / "metrics.json", metrics)
@@ -166,19 +167,17 @@ def _callback(progress: Progress | None, label: str, total_s: float):
 
 def run_once(s: Scenario, controller: str | None = None, plant: str = "mujoco",
              fused: bool = True, progress: Progress | None = None,
-             controller_options: dict | None = None, label: str | None = None) -> RunResult:
+             label: str | None = None) -> RunResult:
     """Run ``s`` (with ``controller`` in place of its own, if given) into a RunResult."""
-    options = dict(controller_options or {})
     update = _callback(progress, label or s.name, s.duration_s)
-    log, metrics = run_scenario(s, controller, progress=update, plant=plant, fused=fused,
-                                **options)
-    return RunResult(s, log, metrics, plant, fused, options)
+    log, metrics = run_scenario(s, controller, progress=update, plant=plant, fused=fused)
+    return RunResult(s, log, metrics, plant, fused)
 
 
 def amm_comparison(base: RunResult, progress: Progress | None = None) -> Comparison:
-    """``base`` again on the AMM plant, with its controller options."""
+    """``base`` again on the AMM plant, with its options."""
     amm = run_once(base.scenario, plant="amm", fused=base.fused, progress=progress,
-                   controller_options=base.controller_options, label="AMM plant")
+                   label="AMM plant")
     log, amm_log = base.log, amm.log
     metrics = {
         **{k: amm.metrics[k] for k in AMM_KEYS},
@@ -208,8 +207,8 @@ def controller_comparison(base: RunResult, comparator: str,
 def switching_comparison(base: RunResult, progress: Progress | None = None) -> Comparison:
     """``base``'s scenario with the servo's sgn switching (on the MuJoCo plant); the measure
     of chattering of both (:func:`~hdfrms_mj.runs.execute.high_frequency_current`)."""
-    sgn = run_once(base.scenario, fused=base.fused, progress=progress,
-                   controller_options={"switching": "sgn"}, label="sgn")
+    sgn = run_once(base.scenario.with_overrides(switching="sgn"), fused=base.fused,
+                   progress=progress, label="sgn")
     metrics = {"sat": high_frequency_current(base.log),
                "sgn": high_frequency_current(sgn.log),
                "measure": "RMS of I minus its 20 ms mean"}

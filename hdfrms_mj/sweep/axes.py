@@ -10,11 +10,14 @@ included). Every problem raises :class:`HdfrmsError` with one line naming the ax
 Named axes (units in the name): ``scenario``, ``payload_kg`` (a constant payload, kg),
 ``uncertainty_scale`` (the factor k on the paper's section 5.2 terms psi and F; 0 switches
 them off), ``seed``, ``controller``, ``fidelity``, ``preset``, ``segments`` (link-3 segments
-N), ``critic_start`` (the factor on the critic's initial weights w0, paper eq. 57's start),
-``critic_init`` (the learning critic's start, as ``hdfrms run --critic-init``: optimal,
-paper, zero, scaled:K or random:SEED; the scenario's [critic] table gives the rest).
-Any scalar preset parameter is an axis by its TOML path, ``table.key``
-(``fluid.bulk_modulus_pa``), checked by :mod:`hdfrms_mj.sweep.presets`.
+N). Every option of the run specification is an axis by its flat name
+(:mod:`hdfrms_mj.runs.spec`: ``switching``, ``accel_filter_s``, ``critic_start`` (optimal,
+paper, zero, scaled:K or random:SEED), ``window_s``, ``probe_amplitude``,
+``designer_payload_kg``, ...), checked by the specification itself, and a plant error by
+``plant_errors.PATH`` (a factor on the plant's parameter PATH only, ``*.KEY`` for every
+actuator). Any scalar preset parameter is an axis by its TOML path, ``table.key``
+(``fluid.bulk_modulus_pa``: plant and designer alike), checked by
+:mod:`hdfrms_mj.sweep.presets`.
 """
 
 from __future__ import annotations
@@ -25,12 +28,11 @@ import zlib
 import numpy as np
 
 from hdfrms_mj.errors import HdfrmsError
-from hdfrms_mj.runs.scenarios import CONTROLLERS
+from hdfrms_mj.runs import spec
 
 AXIS_STREAM = 0x5EED  # first spawn-key word of an axis's draws (run seeds use (run_id,))
 DISTRIBUTIONS = {"uniform": ("low", "high"), "loguniform": ("low", "high"),
                  "normal": ("mean", "std"), "integers": ("low", "high")}
-FIDELITIES = ("paper", "physical")
 
 
 def _number(where: str, value, minimum=None, strict=False) -> float:
@@ -53,26 +55,6 @@ def _integer(where: str, value, minimum: int) -> int:
     return int(value)
 
 
-def _choice(known: tuple):
-    def check(where: str, value):
-        if not isinstance(value, str) or value not in known:
-            raise HdfrmsError(f"{where}: value {value!r} must be one of {', '.join(known)}")
-        return value
-    return check
-
-
-def _critic_init(where: str, value) -> str:
-    from controllers.critic_start import critic_start
-
-    if not isinstance(value, str):
-        raise HdfrmsError(f"{where}: value {value!r} must be a critic start (a string)")
-    try:
-        critic_start(value, np.ones(8))
-    except HdfrmsError as exc:
-        raise HdfrmsError(f"{where}: {exc}") from None
-    return value
-
-
 def _text(where: str, value) -> str:
     if not isinstance(value, str) or not value:
         raise HdfrmsError(f"{where}: value {value!r} must be a name or a path (a string)")
@@ -81,18 +63,39 @@ def _text(where: str, value) -> str:
 
 # name -> (kind, check(where, value) -> stored value); kind "int" and "float" take
 # distributions, the others only lists
+def _scenario_check(name: str):
+    """The run specification's check of a scenario option, as an axis's check."""
+    check = spec.SCENARIO_CHECKS[name]
+    return lambda _w, v: check(name, v)
+
+
 NAMED_AXES = {
     "scenario": ("text", _text),
-    "payload_kg": ("float", lambda w, v: _number(w, v, 0.0)),
-    "uncertainty_scale": ("float", lambda w, v: _number(w, v, 0.0)),
-    "seed": ("int", lambda w, v: _integer(w, v, 0)),
-    "controller": ("text", _choice(CONTROLLERS)),
-    "fidelity": ("text", _choice(FIDELITIES)),
+    "payload_kg": ("float", _scenario_check("payload_kg")),
+    "uncertainty_scale": ("float", _scenario_check("uncertainty_scale")),
+    "seed": ("int", _scenario_check("seed")),
+    "controller": ("text", _scenario_check("controller")),
+    "fidelity": ("text", _scenario_check("fidelity")),
     "preset": ("text", _text),
-    "segments": ("int", lambda w, v: _integer(w, v, 1)),
-    "critic_start": ("float", lambda w, v: _number(w, v, 0.0, strict=True)),
-    "critic_init": ("text", _critic_init),
+    "segments": ("int", _scenario_check("segments")),
 }
+
+
+def spec_axis(name: str):
+    """(kind, check) of an axis that is an option of the run specification or a plant error
+    (``plant_errors.PATH``), or None; the checks are the specification's own."""
+    if name.startswith(spec.ERRORS + "."):
+        path = name[len(spec.ERRORS) + 1:]
+        return "float", lambda _w, v: spec.check_errors({path: v})[path]
+    if name in spec.SCENARIO_CHECKS:  # the scenario's options without an axis of their own
+        check = spec.SCENARIO_CHECKS[name]
+        return ("float" if name == "duration_s" else "value"), lambda _w, v: check(name, v)
+    flat = spec.flat_options()
+    if name not in flat:
+        return None
+    meta = flat[name].metadata
+    kind = meta["kind"] if meta["kind"] in ("int", "float") else "value"
+    return kind, lambda _w, v: spec.check(name, v, meta)
 
 
 def is_preset_path(name: str) -> bool:
