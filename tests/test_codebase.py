@@ -112,8 +112,8 @@ FORBIDDEN = {
 ALLOWED = {
     # (the run-log schema; the reference moves' metrics, which a report prints)
     "hdfrms_mj.outputs": ("hdfrms_mj.runs.run_log_schema", "hdfrms_mj.references.metrics",
-                          # a plot's measure of chattering (a metric: runs.metrics' place)
-                          "hdfrms_mj.runs.execute"),
+                          # a plot's measure of chattering (a metric of a log)
+                          "hdfrms_mj.runs.metrics"),
     "hdfrms_mj.viewer": ("hdfrms_mj.runs.run_log_schema",),
 }
 DATA_PACKAGES = ("hdfrms_mj.presets", "hdfrms_mj.scenarios", "hdfrms_mj.sweeps")
@@ -226,11 +226,9 @@ def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 # layer, until the two halves are split
 # (and the API's studies and warm-up call api's functions, which api re-exports: one circle
 # in the API layer)
-KNOWN_CYCLES = [["hdfrms_mj.api", "hdfrms_mj.api_studies", "hdfrms_mj.warmup"],
-                # (outputs/plots.py reads runs.execute's chattering measure, and results.py
-                # saves through the plots: that circle joins this one)
-                ["hdfrms_mj.outputs.plots", "hdfrms_mj.runs.execute", "hdfrms_mj.runs.learning",
-                 "hdfrms_mj.runs.results"]]
+# the one circle left, inside the API layer: api re-exports api_studies, whose demo and
+# warm-up call api's run and study at function level
+KNOWN_CYCLES = [["hdfrms_mj.api", "hdfrms_mj.api_studies", "hdfrms_mj.warmup"]]
 
 
 def test_no_module_imports_itself_round_a_circle():

@@ -169,7 +169,7 @@ def test_timescale_report_matches_the_closed_forms_of_hazard_h12(paper):
 def test_uncertainty_keeps_the_bound_and_sat_chatters_less_than_sgn(paper):
     """Paper section 5.2 uncertainties at 600 kg; the servo's sat against sgn (Figure 11)."""
     from hdfrms_mj.runs.closed_loop import Uncertainty
-    from hdfrms_mj.runs.execute import high_frequency_current
+    from hdfrms_mj.runs.metrics import high_frequency_current
 
     cfg = RunConfig(paper, "paper", 10, PayloadSchedule.constant(600.0), duration_s=10.0,
                     uncertainty=Uncertainty(), seed=1)

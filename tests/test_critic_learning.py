@@ -19,7 +19,8 @@ from controllers.critic_start import critic_start
 from hdfrms_mj import api
 from hdfrms_mj.errors import HdfrmsError
 from hdfrms_mj.params import load_preset
-from hdfrms_mj.runs.learning import learning_study, run_metrics, start_sweep
+from hdfrms_mj.runs.learning import learning_study, start_sweep
+from hdfrms_mj.runs.learning_metrics import run_metrics
 from hdfrms_mj.runs.scenarios import load_scenario
 
 # the tests of the module fixture `study` share a worker (it runs once); xdist joins two
@@ -251,7 +252,7 @@ def test_feasible_preset_has_nothing_to_learn_in_paper_fidelity():
     joints 2 and 3, whose units learn (tests/test_critic_learning_bounds.py)."""
     from hdfrms_mj.runs.closed_loop import make_controller
     from hdfrms_mj.runs.execute import run_config
-    from hdfrms_mj.runs.learning import learning_units
+    from hdfrms_mj.runs.learning_metrics import learning_units
 
     ctl = make_controller("composite", run_config(api.configure("adp-learning",
                                                                 preset="feasible")))

@@ -171,7 +171,7 @@ def switching_title(sat_log, sgn_log) -> str:
     current minus its 20 ms mean) under sat and sgn, and the joints where sat chatters as
     much as sgn (above half of sgn's: joint 3 in the demo, whose force error leaves the
     boundary layer phi, so that sat switches as sgn does; README)."""
-    from hdfrms_mj.runs.execute import high_frequency_current
+    from hdfrms_mj.runs.metrics import high_frequency_current
 
     sat, sgn = high_frequency_current(sat_log), high_frequency_current(sgn_log)
     rows = ", ".join(f"joint {j + 1} {1e3 * a:.0f} / {1e3 * b:.0f}"

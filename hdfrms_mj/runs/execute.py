@@ -11,7 +11,7 @@ from hdfrms_mj.plant_errors import apply_errors
 from hdfrms_mj.references.metrics import move_metrics
 from hdfrms_mj.runs import spec
 from hdfrms_mj.runs.closed_loop import ClosedLoop, RunConfig, Uncertainty, make_controller
-from hdfrms_mj.runs.learning import learning_run_metrics
+from hdfrms_mj.runs.learning_metrics import learning_run_metrics
 from hdfrms_mj.runs.metrics import run_metrics
 from hdfrms_mj.runs.scenarios import Scenario
 
@@ -125,13 +125,3 @@ def describe_spec(s, designer_payload_kg: float, designer=None, plant=None) -> d
 
 def _jsonable(d: dict) -> dict:
     return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
-
-
-def high_frequency_current(log, window_s: float = 0.02) -> list[float]:
-    """RMS of the current minus its moving average over ``window_s`` (A, per joint): the
-    measure of chattering used to compare sat against sgn."""
-    current = np.asarray(log["current"])
-    k = max(2, int(round(window_s / 1e-3)))
-    kernel = np.ones(k) / k
-    smooth = np.stack([np.convolve(current[:, j], kernel, mode="same") for j in range(3)], 1)
-    return np.sqrt(np.mean((current - smooth)[k:-k] ** 2, axis=0)).tolist()

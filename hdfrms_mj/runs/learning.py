@@ -20,12 +20,9 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-import numpy as np
-
 from hdfrms_mj.errors import DivergenceError
+from hdfrms_mj.runs.learning_metrics import learning_units, run_metrics
 
-TAIL_S = 5.0
-CONVERGED, DRIFT = 0.1, 0.01  # the bound: weight error at the end, its drift over TAIL_S
 # the paper's Figure 12: its weights' end values. Its hidden layer is unpublished (hazard H9,
 # docs/hazards.md), and its w0 is paired here with the LQR value of each joint, so its final
 # weights and ours are the weights of different features: they need not agree.
@@ -38,52 +35,6 @@ def _variant(scenario, variant: str):
     changes = {"frozen": {"learning_rate": 0.0}, "optimal": {"critic_start": "optimal"},
                "gradient": {"critic_law": "gradient", "learning_rate": None}}.get(variant, {})
     return replace(scenario, control=replace(scenario.control, **changes))
-
-
-def learning_units(directions, velocity_source) -> np.ndarray:
-    """(8,) bool: the units that learn (as :func:`controllers.critic_learning.learning_design`)."""
-    from controllers.critic_start import learning_design
-
-    design = learning_design(directions, np.ones(8), velocity_source)
-    return design.mask > 0
-
-
-def run_metrics(log: dict, optimum, units) -> dict:
-    """The study's numbers of one run (see the module docstring)."""
-    t, w = np.asarray(log["t"]), np.asarray(log["critic_weights"])
-    tail = t >= t[-1] - TAIL_S
-    e = np.asarray(log["theta"]) - np.asarray(log["theta_ref"])
-    rms = np.sqrt(np.mean(e[tail] ** 2, axis=0)).tolist()
-    if not np.any(units):  # every joint a velocity source (the feasible preset)
-        return {"learns_nothing": True, "tracking_rms_last_5s_rad": rms,
-                "final_weights": w[-1].tolist(), "end_s": float(t[-1])}
-    w_opt = np.asarray(optimum)[units]
-    err = np.linalg.norm(w[:, units] - w_opt, axis=1) / np.linalg.norm(w_opt)
-    res = np.asarray(log["critic_residual"])
-    drift = float(np.ptp(err[tail]))
-    return {"converged": bool(err[-1] < CONVERGED and drift < DRIFT),
-            "weight_error_start": float(err[0]), "weight_error_end": float(err[-1]),
-            "weight_error_drift_last_5s": drift,
-            "max_weight_change_from_start": float(
-                np.max(np.linalg.norm(w[:, units] - w[0, units], axis=1))
-                / max(np.linalg.norm(w[0, units]), 1e-300)),
-            "residual_to_cost_last_5s": float(np.mean(np.abs(res[tail, 0]))
-                                              / max(np.mean(res[tail, 1]), 1e-300)),
-            "tracking_rms_last_5s_rad": rms,
-            "final_weights": w[-1].tolist(), "end_s": float(t[-1])}
-
-
-def learning_run_metrics(ctl, log) -> dict | None:
-    """The study's numbers of one run of controller ``ctl`` (its log), or None where the
-    controller has no learning critic: ``metrics.json``'s ``critic_learning`` entry, which a
-    sweep over critic starts reads (``hdfrms_mj/sweeps/critic-starts.toml``)."""
-    learning = getattr(getattr(ctl, "state", None), "learning", None)
-    if learning is None or not learning.design.active or "critic_weights" not in log:
-        return None
-    from controllers.adp import optimal_weights
-
-    units = learning_units(ctl.critic.directions, ctl.velocity_source)
-    return run_metrics(log, optimal_weights(ctl.critic), units)
 
 
 def learning_study(scenario="adp-learning", *, payload_kg=None, duration_s=None,

@@ -99,3 +99,13 @@ def run_metrics(log) -> dict:
         m["clipped_fraction"] = (np.mean(clipped, axis=0).tolist() if len(clipped)
                                  else [0.0] * 3)
     return m
+
+
+def high_frequency_current(log, window_s: float = 0.02) -> list[float]:
+    """RMS of the current minus its moving average over ``window_s`` (A, per joint): the
+    measure of chattering used to compare sat against sgn."""
+    current = np.asarray(log["current"])
+    k = max(2, int(round(window_s / 1e-3)))
+    kernel = np.ones(k) / k
+    smooth = np.stack([np.convolve(current[:, j], kernel, mode="same") for j in range(3)], 1)
+    return np.sqrt(np.mean((current - smooth)[k:-k] ** 2, axis=0)).tolist()

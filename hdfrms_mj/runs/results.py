@@ -18,8 +18,8 @@ import numpy as np
 
 from hdfrms_mj import inputs
 from hdfrms_mj.errors import DivergenceError, HdfrmsError
-from hdfrms_mj.runs.execute import high_frequency_current, run_scenario
-from hdfrms_mj.runs.metrics import PAPER_TABLE4, STEADY_FROM_S, TABLE4_CASES
+from hdfrms_mj.runs.execute import run_scenario
+from hdfrms_mj.runs.metrics import PAPER_TABLE4, STEADY_FROM_S, TABLE4_CASES, high_frequency_current
 from hdfrms_mj.runs.scenarios import Scenario, load_scenario
 
 Progress = Callable[[str, float, float], None]
@@ -224,7 +224,7 @@ def controller_comparison(base: RunResult, comparator: str,
 
 def switching_comparison(base: RunResult, progress: Progress | None = None) -> Comparison:
     """``base``'s scenario with the servo's sgn switching (on the MuJoCo plant); the measure
-    of chattering of both (:func:`~hdfrms_mj.runs.execute.high_frequency_current`)."""
+    of chattering of both (:func:`~hdfrms_mj.runs.metrics.high_frequency_current`)."""
     sgn = run_once(base.scenario.with_overrides(switching="sgn"), fused=base.fused,
                    progress=progress, label="sgn")
     metrics = {"sat": high_frequency_current(base.log),
