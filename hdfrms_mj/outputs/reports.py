@@ -33,6 +33,12 @@ def metrics_text(metrics: dict, fidelity: str | None = None) -> str:
     elif clipped is not None:
         lines.append("valve currents clipped to their rating: " + ", ".join(
             f"joint {j + 1} {100 * f:.2f} %" for j, f in enumerate(clipped)) + " of the steps")
+    gains = metrics.get("servo_flow_gain")
+    if gains:  # a plant error is set: the servo's flow-gain estimates against the truth
+        lines.append("servo flow-gain estimates at the end (motor / cylinder 2 / cylinder 3): "
+                     + " / ".join(f"{v:.3f}" for v in gains["estimate_end"]) + "; true "
+                     "(plant's discharge coefficient over the designer's): "
+                     + " / ".join(f"{v:.3f}" for v in gains["true"]))
     peak = metrics.get("peak_load_pressure_pa") or []
     if fidelity == "paper" and peak and max(peak) > PAPER_PRESSURE_NOTE_PA:
         lines.append(f"note: peak load pressure {max(peak) / 1e9:.1f} GPa: paper fidelity has "

@@ -94,9 +94,34 @@ def run_scenario(s: Scenario, controller: str | None = None, progress=None,
     learned = learning_run_metrics(ctl, log)
     if learned is not None:  # the critic learns online (controllers/critic_learning.py)
         metrics["critic_learning"] = learned
+    truth = flow_gain_truth(log, cfg, s)
+    if truth is not None:  # the servo's estimates beside the true values
+        log["servo_flow_gain_true"] = np.tile(truth["true"], (len(log["t"]), 1))
+        metrics["servo_flow_gain"] = truth
     metrics["spec"] = describe_spec(s, designer_kg if designer_kg is not None
                                     else s.payload.initial_kg, cfg.designer, cfg.preset)
     return log, metrics
+
+
+ACTUATORS = ("motor", "cylinder2", "cylinder3")
+
+
+def flow_gain_truth(log, cfg: RunConfig, s: Scenario) -> dict | None:
+    """Where the physical servo estimates the valves' flow gains and a plant error is set:
+    its estimates at the end of the run beside the true values, each valve's discharge
+    coefficient, the plant's over the designer's (``true``), and that ratio times
+    sqrt(P_s plant / P_s designer) (``true_with_supply``: what a supply error adds to the
+    flow at a given pressure drop); None otherwise."""
+    if "servo_flow_gain" not in log or not s.plant_errors or cfg.designer is None:
+        return None
+    true = [float(getattr(cfg.preset, a).discharge_coefficient
+                  / getattr(cfg.designer, a).discharge_coefficient) for a in ACTUATORS]
+    supply = float(np.sqrt(cfg.preset.fluid.supply_pa / cfg.designer.fluid.supply_pa))
+    end = np.asarray(log["servo_flow_gain"])[-1]
+    return {"estimate_end": end.tolist(), "true": true,
+            "true_with_supply": [r * supply for r in true],
+            "relative_error_end": [float(e / r - 1.0) if r > 0 else None
+                                   for e, r in zip(end, true, strict=True)]}
 
 
 def describe_spec(s, designer_payload_kg: float, designer=None, plant=None) -> dict:

@@ -67,6 +67,9 @@ SERIES = (
     Series("servo_flow_gain", ("n", 3), "-", "the physical servo's estimate of each valve's "
            "flow gain over its designer's (controllers/servo_physical.py)",
            fidelity="physical", controller=True),
+    Series("servo_flow_gain_true", ("n", 3), "-", "the true value beside servo_flow_gain where "
+           "a plant error is set: each valve's discharge coefficient, the plant's over the "
+           "designer's (constant)", fidelity="physical", controller=True),
 )
 BY_KEY = {s.key: s for s in SERIES}
 

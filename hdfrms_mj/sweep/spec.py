@@ -15,9 +15,11 @@ A sweep file is TOML with two tables::
 
 Further ``[sweep]`` keys: ``name``, ``description``, ``max_runs`` (default 10000: a larger
 product is refused), ``chunk_runs`` (runs per Ray task; 0 chooses), ``threshold_rad`` (the
-summary's tracking bound, default 2e-3 rad) and ``scenario_seed`` (true: every run keeps its
-scenario's seed instead of a derived one). Runs are the product of the axes in file order,
-repeats innermost; run ``i`` gets the seed ``SeedSequence(entropy=seed, spawn_key=(i,))``
+summary's tracking bound, default 2e-3 rad), ``scenario_seed`` (true: every run keeps its
+scenario's seed instead of a derived one) and ``zip`` (a list of axis names, two or more,
+whose values are walked together, the i-th of each in the same run: one level of the
+product, in the place of its first axis; the axes must have as many values each). Runs are
+the product of the axes in file order, repeats innermost; run ``i`` gets the seed ``SeedSequence(entropy=seed, spawn_key=(i,))``
 unless a ``seed`` axis gives it. Everything is validated here, before anything runs: every
 run's scenario is built and every preset variant checked.
 """
@@ -43,7 +45,7 @@ from hdfrms_mj.sweep.axes import NAMED_AXES, draw, is_preset_path, spec_axis
 from hdfrms_mj.sweep.scenario import RunSpec, build_run
 
 _SWEEP_KEYS = ("name", "description", "scenario", "seed", "repeats", "duration_s", "max_runs",
-               "chunk_runs", "heatmap", "threshold_rad", "scenario_seed")
+               "chunk_runs", "heatmap", "threshold_rad", "scenario_seed", "zip")
 DEFAULT_MAX_RUNS = 10000
 
 
@@ -64,6 +66,7 @@ class Sweep:
     threshold_rad: float
     scenario_seed: bool
     axes: tuple
+    zipped: tuple = ()
 
     @property
     def axis_names(self) -> list[str]:
@@ -71,7 +74,7 @@ class Sweep:
 
     @property
     def count(self) -> int:
-        return math.prod(len(v) for _, v in self.axes) * self.repeats
+        return _count(self.axes, self.zipped) * self.repeats
 
     def run_seed(self, run_id: int) -> int:
         """The seed of run ``run_id``: independent of workers and order."""
@@ -81,10 +84,10 @@ class Sweep:
     def runs(self) -> list[RunSpec]:
         """Every run of the sweep, in run-id order (raises HdfrmsError on a bad run)."""
         out = []
-        grid = itertools.product(*(values for _, values in self.axes))
+        grid = itertools.product(*_levels(self.axes, self.zipped))
         for run_id, (point, repeat) in enumerate(itertools.product(grid,
                                                                     range(self.repeats))):
-            values = dict(zip(self.axis_names, point, strict=True))
+            values = dict(itertools.chain.from_iterable(point))
             seed = None if self.scenario_seed or "seed" in values else self.run_seed(run_id)
             try:
                 out.append(build_run(run_id, self.scenario, values, repeat, seed,
@@ -98,6 +101,47 @@ class Sweep:
         """A hash of every run's full definition (what --resume must match)."""
         text = json.dumps([r.to_json() for r in runs], sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _levels(axes: tuple, zipped: tuple) -> list[list]:
+    """The product's levels in file order: each a list of points, a point ((name, value),
+    ...); the axes of ``zipped`` form one level, walked together, where the first of them
+    stands."""
+    levels = []
+    for name, values in axes:
+        if name not in zipped:
+            levels.append([((name, v),) for v in values])
+        elif name == zipped[0]:
+            walked = [dict(axes)[n] for n in zipped]
+            levels.append([tuple(zip(zipped, point, strict=True))
+                           for point in zip(*walked, strict=True)])
+    return levels
+
+
+def _count(axes: tuple, zipped: tuple) -> int:
+    return math.prod(len(level) for level in _levels(axes, zipped))
+
+
+def _zip(where: str, raw, axes: tuple) -> tuple:
+    """The ``zip`` setting, checked: two or more distinct axes of the file, equally long."""
+    if raw is None:
+        return ()
+    if not (isinstance(raw, list) and len(raw) >= 2 and all(isinstance(n, str) for n in raw)):
+        raise HdfrmsError(f"{where}: [sweep] zip must be a list of two or more axis names")
+    known = dict(axes)
+    for name in raw:
+        if name not in known:
+            raise HdfrmsError(f"{where}: [sweep] zip names '{inputs.printable(name)}', not "
+                              f"an axis of this sweep")
+    if len(set(raw)) != len(raw):
+        raise HdfrmsError(f"{where}: [sweep] zip names an axis twice")
+    lengths = {len(known[n]) for n in raw}
+    if len(lengths) > 1:
+        shown = ", ".join(f"{n} {len(known[n])}" for n in raw)
+        raise HdfrmsError(f"{where}: [sweep] zip's axes must have as many values each "
+                          f"({shown})")
+    order = [n for n, _ in axes if n in raw]  # walked in file order
+    return tuple(order)
 
 
 def _int_key(where, raw, key, default, minimum):
@@ -199,13 +243,14 @@ def sweep_from_dict(raw: dict, source: str = "<dict>", name: str = "sweep") -> S
     axes = tuple((n, _axis(where, n, v, settings["seed"])) for n, v in table.items())
     if "seed" in table and settings["repeats"] > 1:
         raise HdfrmsError(f"{where}: a seed axis gives the seeds: drop repeats")
-    count = math.prod(len(v) for _, v in axes) * settings["repeats"]
+    zipped = _zip(where, raw["sweep"].get("zip"), axes)
+    count = _count(axes, zipped) * settings["repeats"]
     if count > settings["max_runs"]:
         raise HdfrmsError(f"{where}: {count} runs exceed max_runs = {settings['max_runs']} "
                           f"(raise [sweep] max_runs to run them)")
     sweep = Sweep(name=raw["sweep"].get("name", name), source=source,
                   heatmap=_heatmap(where, raw["sweep"].get("heatmap"), axes), axes=axes,
-                  **settings)
+                  zipped=zipped, **settings)
     sweep.runs()  # builds (validates) every run's scenario and preset
     return sweep
 
@@ -252,5 +297,6 @@ def table_runs(scenarios: tuple | list, duration_s: float | None = None,
 
 def describe(sweep: Sweep) -> dict:
     """What sweep.json records about a sweep (with its fingerprint added by the caller)."""
-    return {k: v for k, v in dataclasses.asdict(sweep).items() if k != "axes"} | {
-        "axes": {name: list(values) for name, values in sweep.axes}, "runs": sweep.count}
+    return {k: v for k, v in dataclasses.asdict(sweep).items() if k not in ("axes", "zipped")} | {
+        "axes": {name: list(values) for name, values in sweep.axes}, "runs": sweep.count} | (
+        {"zip": list(sweep.zipped)} if sweep.zipped else {})
