@@ -19,8 +19,8 @@ summary's tracking bound, default 2e-3 rad), ``scenario_seed`` (true: every run 
 scenario's seed instead of a derived one) and ``zip`` (a list of axis names, two or more,
 whose values are walked together, the i-th of each in the same run: one level of the
 product, in the place of its first axis; the axes must have as many values each). Runs are
-the product of the axes in file order, repeats innermost; run ``i`` gets the seed ``SeedSequence(entropy=seed, spawn_key=(i,))``
-unless a ``seed`` axis gives it. Everything is validated here, before anything runs: every
+the product of the axes in file order, repeats innermost; run ``i`` gets the seed
+``SeedSequence(entropy=seed, spawn_key=(i,))`` unless a ``seed`` axis gives it. Everything is validated here, before anything runs: every
 run's scenario is built and every preset variant checked.
 """
 
@@ -297,6 +297,7 @@ def table_runs(scenarios: tuple | list, duration_s: float | None = None,
 
 def describe(sweep: Sweep) -> dict:
     """What sweep.json records about a sweep (with its fingerprint added by the caller)."""
-    return {k: v for k, v in dataclasses.asdict(sweep).items() if k not in ("axes", "zipped")} | {
+    skip = ("axes", "zipped")
+    return {k: v for k, v in dataclasses.asdict(sweep).items() if k not in skip} | {
         "axes": {name: list(values) for name, values in sweep.axes}, "runs": sweep.count} | (
         {"zip": list(sweep.zipped)} if sweep.zipped else {})
