@@ -20,8 +20,9 @@ scenario's seed instead of a derived one) and ``zip`` (a list of axis names, two
 whose values are walked together, the i-th of each in the same run: one level of the
 product, in the place of its first axis; the axes must have as many values each). Runs are
 the product of the axes in file order, repeats innermost; run ``i`` gets the seed
-``SeedSequence(entropy=seed, spawn_key=(i,))`` unless a ``seed`` axis gives it. Everything is validated here, before anything runs: every
-run's scenario is built and every preset variant checked.
+``SeedSequence(entropy=seed, spawn_key=(i,))`` unless a ``seed`` axis gives it. Everything
+is validated here, before anything runs: every run's scenario is built and every preset
+variant checked.
 """
 
 from __future__ import annotations
