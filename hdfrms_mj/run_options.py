@@ -33,9 +33,13 @@ def add_spec_arguments(p: argparse.ArgumentParser) -> None:
                    dest="plant_error", help="a factor on the plant's preset parameter PATH "
                    "(cylinder2.discharge_coefficient=0.85; *.KEY: every actuator), the "
                    "controller's designer keeping the preset's value; repeatable")
-    p.add_argument("--critic-start", help="critic start: optimal, paper, zero, scaled:K, "
-                   "random:SEED")
-    p.add_argument("--critic-law", help="critic learning law: gradient or ls")
+    p.add_argument("--critic-start", help="critic start: optimal, paper, zero, scaled:K (K "
+                   "times the optimum), random:SEED (each weight drawn within +-50 %% of the "
+                   "optimum)")
+    p.add_argument("--critic-law", help="critic learning law: gradient (the paper's eq. 52 "
+                   "gradient) or ls (model-based policy iteration: Kleinman's iteration on the "
+                   "designer's double integrator, whose fixed point is the designer's "
+                   "Riccati solution, known in advance)")
     p.add_argument("--learning-rate", help="critic learning rate (0 freezes)")
     p.add_argument("--designer-preset", help="the preset the controller is designed from "
                    "(default: the plant's)")

@@ -111,8 +111,9 @@ class Control:
                             "P_s (H14)", lo=0.0, lo_open=True, hi=1e6)
     critic_start: str = _o("paper", "start", doc="the critic's start: optimal, paper, zero, "
                            "scaled:K, random:SEED")
-    critic_law: str = _o("gradient", "choice", doc="the critic's law", choices=("gradient",
-                                                                                "ls"))
+    critic_law: str = _o("gradient", "choice", doc="the critic's law: gradient (the "
+                         "paper's) or ls (model-based policy iteration)",
+                         choices=("gradient", "ls"))
     learning_rate: float | None = _o(None, "rate", "1/s", "the critic's learning rate (None: "
                                      "the law's default; 0 freezes)", lo=0.0, hi=1e3)
 
