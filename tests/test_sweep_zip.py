@@ -4,6 +4,8 @@ error drawn at once."""
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from hdfrms_mj.errors import HdfrmsError
@@ -90,3 +92,27 @@ def test_shipped_model_error_studies_expand_to_their_runs():
         assert 0.5 <= factors["*.spool_bandwidth_hz"] <= 2.0
         assert 0 <= run.scenario.payload.initial_kg <= 600
     assert len({r.values["plant_errors.fluid.supply_pa"] for r in plants}) == 50
+
+
+def test_model_error_study_reads_rows_and_sizes_errors(tmp_path):
+    from hdfrms_mj.tools.model_error_study import load_rows, random_text, single_table, size
+
+    assert size("*.discharge_coefficient", 0.8) == pytest.approx(1.0)
+    assert size("cylinder2.discharge_coefficient", 1.1) == pytest.approx(0.5)
+    assert size("*.spool_bandwidth_hz", 0.5) == pytest.approx(1.0)
+    assert size("*.leakage_coeff_m3_pa_s", 0.0) == pytest.approx(1.0)
+    assert size("fluid.supply_pa", 1.0) == 0.0
+    (tmp_path / "runs").mkdir()
+    metrics = {"rmse_steady": [1e-4, 3e-3, 1e-4], "pressure_limited_fraction": [0, 0, 0],
+               "clipped_fraction": [0, 0.002, 0],
+               "servo_flow_gain": {"estimate_end": [0.81, 0.8, 0.79], "true": [0.8] * 3}}
+    row = {"run_id": 1, "status": "ok", "metrics": metrics,
+           "values": {"scenario": "nominal-0kg", "plant_errors.*.discharge_coefficient": 0.8,
+                      "plant_errors.fluid.supply_pa": 1.0}}
+    (tmp_path / "runs" / "run-000001.json").write_text(json.dumps(row))
+    rows = load_rows(tmp_path)
+    assert rows[0]["worst"] == 3e-3 and not rows[0]["ok"]  # RMS above 2e-3 rad
+    table = single_table(rows)
+    assert "| nominal-0kg | flow gain x0.8 | 1.0e-04 / 3.0e-03 / 1.0e-04 |" in table
+    assert "0.81 (0.80)" in table and "0 / 1 within" in table
+    assert "| 1 (worst) | 0 | flow gain x0.8 | 1.00 |" in random_text(rows)
