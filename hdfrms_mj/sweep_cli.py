@@ -15,7 +15,7 @@ def add_sweep_parser(subparsers):
     p = subparsers.add_parser(
         "sweep", help="parameter and Monte-Carlo sweeps on Ray (local, or a cluster)")
     p.add_argument("file", help="sweep file (TOML), or a shipped study: robustness, segments, "
-                   "critic-starts")
+                   "critic-starts, model-error, model-error-random")
     p.add_argument("--out", required=True, help="output folder (rows, results.csv, plots)")
     p.add_argument("--workers", help="local Ray workers (default: this machine's cores); with "
                                      "--address, tasks in flight (default: the cluster's CPUs)")
