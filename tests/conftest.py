@@ -42,14 +42,23 @@ def _groups(item) -> set:
             for m in item.iter_markers("xdist_group")}
 
 
-def pytest_collection_modifyitems(items):
+def pytest_addoption(parser):
+    parser.addoption("--studies", action="store_true",
+                     help="also run the studies (tests marked study: minutes each; outside the "
+                          "default run)")
+
+
+def pytest_collection_modifyitems(config, items):
     """One xdist_group per test: pytest-xdist runs a test with two group marks (a module's and
     its own) in a third group of their joined names, not in either.
 
     The slow tests outside groups run first: under ``--dist loadgroup`` the groups go out
     first (most tests first), then single tests in collection order, so a long one collected
     late (the browser's, 25 s) ran alone at the end while the other worker idled."""
+    study = pytest.mark.skip(reason="a study outside the default run: pytest --studies")
     for item in items:
+        if item.get_closest_marker("study") and not config.getoption("--studies"):
+            item.add_marker(study)
         names = _groups(item)
         if len(names) > 1:
             raise pytest.UsageError(f"{item.nodeid} has the xdist groups {sorted(names)}: "

@@ -206,11 +206,13 @@ def test_a_start_it_cannot_recover_from_is_reported():
 
 
 @pytest.mark.slow
+@pytest.mark.study  # 60-240 s: outside the default run (pytest --studies; or the shipped sweep)
 @pytest.mark.xdist_group("ray")  # the Ray tests' process,
 @pytest.mark.usefixtures("local_ray")  # and its Ray
 def test_ten_random_starts_converge(tmp_path):
     """random:0..9 (each weight within +-50 % of w*) through the sweep engine (the shipped
-    study critic-starts, 2 Ray workers), 25 s (the probe ends at 15 s): below 0.1 at the end,
+    study critic-starts, 2 Ray workers; a study, run by `pytest --studies` or as `hdfrms sweep
+    hdfrms_mj/sweeps/critic-starts.toml`), 25 s (the probe ends at 15 s): below 0.1 at the end,
     drifting less than 1 % over the last 5 s (all end at 1.8-2.2e-5, drifting 2.1e-5; at
     20 s random:3, 5 and 6 still drift 1.4-6.4 % over 15-20 s, their last windows' steps, as
     learning pauses within 0.04 m of J = 0; docs/controller.md has the 40 s numbers)."""
