@@ -48,6 +48,19 @@ def number(value, what: str, *, lo: float | None = None, hi: float | None = None
     return int(value) if integer else float(value)
 
 
+def finite_number(value, what: str) -> float:
+    """A finite real number of a file (not a bool; an integer within 2^63), as a float; else
+    one line naming ``what`` (``"preset x.toml: [fluid] supply_pa"``) and the value."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise HdfrmsError(f"{what} = {safe_repr(value)} must be a number")
+    if isinstance(value, int) and abs(value) > 2**63:
+        raise HdfrmsError(f"{what} = {safe_repr(value)} is out of range")
+    value = float(value)
+    if not math.isfinite(value):
+        raise HdfrmsError(f"{what} = {value!r} must be a finite number")
+    return value
+
+
 def segments(value, what: str = "segments") -> int:
     """Hinges N of link 3: an integer, 1 <= N <= :data:`MAX_SEGMENTS`."""
     return number(value, what, lo=1, hi=MAX_SEGMENTS, integer=True)

@@ -238,13 +238,7 @@ def _check_value(where: str, key: str, value, rule: str, unit: str) -> float | b
         if not isinstance(value, bool):
             raise HdfrmsError(fail)
         return value
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise HdfrmsError(f"{where} {key} = {inputs.safe_repr(value)} must be a number")
-    if isinstance(value, int) and abs(value) > 2**63:
-        raise HdfrmsError(f"{where} {key} = {inputs.safe_repr(value)} is out of range")
-    value = float(value)
-    if not math.isfinite(value):
-        raise HdfrmsError(f"{where} {key} = {value!r} must be a finite number")
+    value = inputs.finite_number(value, f"{where} {key}")
     ok = {
         POSITIVE: value > 0,
         NONNEGATIVE: value >= 0,

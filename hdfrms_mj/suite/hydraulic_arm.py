@@ -109,6 +109,18 @@ def reach(time_limit=5.0, random=None, fidelity="physical", preset="feasible",
     return environment(Reach(random=random), preset, fidelity, time_limit, environment_kwargs)
 
 
+def draw_payload(random, change: bool) -> PayloadSchedule:
+    """An episode's payload: a mass uniform in 0-600 kg, constant, or (``change``) stepped or
+    ramped (even odds) at 1-5 s to a mass uniform below it (the ramp 2 s long)."""
+    mass = float(random.uniform(0.0, 600.0))
+    if not change:
+        return PayloadSchedule.constant(mass)
+    at = float(random.uniform(1.0, 5.0))
+    final = float(random.uniform(0.0, mass))
+    return (PayloadSchedule.step(mass, final, at) if random.uniform() < 0.5
+            else PayloadSchedule.ramp(mass, final, at, at + 2.0))
+
+
 @dataclass(frozen=True)
 class Hydraulics:
     """What a Physics needs besides its MjModel and MjData: constants only (the arm's
@@ -295,15 +307,7 @@ class Track(_ArmTask):
         super().__init__(random=random)
 
     def initialize_episode(self, physics):
-        mass = float(self.random.uniform(0.0, 600.0))
-        if self._payload_change:
-            at = float(self.random.uniform(1.0, 5.0))
-            final = float(self.random.uniform(0.0, mass))
-            schedule = (PayloadSchedule.step(mass, final, at) if self.random.uniform() < 0.5
-                        else PayloadSchedule.ramp(mass, final, at, at + 2.0))
-        else:
-            schedule = PayloadSchedule.constant(mass)
-        physics.set_payload(schedule)
+        physics.set_payload(draw_payload(self.random, self._payload_change))
         theta0 = paper_trajectory(0.0)[0] + self.random.uniform(-0.1, 0.1, 3)
         physics.settle(theta0)
         super().initialize_episode(physics)

@@ -45,7 +45,6 @@ import math
 
 import numpy as np
 
-from hdfrms_mj.plant.payload import PayloadSchedule
 from hdfrms_mj.suite import hydraulic_arm as arm
 from hdfrms_mj.trajectory import paper_trajectory
 
@@ -91,15 +90,7 @@ class TrackV1(_Effort, arm.Track):
     def initialize_episode(self, physics):
         self.phase_s = float(self.random.uniform(0.0, PERIOD_S))
         self._reference = (None, None)
-        mass = float(self.random.uniform(0.0, 600.0))
-        if self._payload_change:
-            at = float(self.random.uniform(1.0, 5.0))
-            final = float(self.random.uniform(0.0, mass))
-            schedule = (PayloadSchedule.step(mass, final, at) if self.random.uniform() < 0.5
-                        else PayloadSchedule.ramp(mass, final, at, at + 2.0))
-        else:
-            schedule = PayloadSchedule.constant(mass)
-        physics.set_payload(schedule)
+        physics.set_payload(arm.draw_payload(self.random, self._payload_change))
         theta0 = paper_trajectory(self.phase_s)[0] \
             + self.random.uniform(-START_OFFSET, START_OFFSET, 3)
         physics.settle(theta0)

@@ -70,14 +70,7 @@ SIZES = {  # key: (smallest, largest, unit)
 
 def _number(where: str, key: str, value) -> float:
     """A finite real number, as a float."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise HdfrmsError(f"{where} {key} = {inputs.safe_repr(value)} must be a number")
-    if isinstance(value, int) and abs(value) > 2**63:
-        raise HdfrmsError(f"{where} {key} = {inputs.safe_repr(value)} is out of range")
-    value = float(value)
-    if not math.isfinite(value):
-        raise HdfrmsError(f"{where} {key} = {value!r} must be a finite number")
-    return value
+    return inputs.finite_number(value, f"{where} {key}")
 
 
 def _size(where: str, key: str, value: float) -> float:
