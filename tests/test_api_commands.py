@@ -217,6 +217,7 @@ controller = ["composite"]
 """
 
 
+@pytest.mark.slow  # 10 s: Ray's workers start and import the package
 @pytest.mark.xdist_group("ray")  # in the one process of the Ray tests (tests/conftest.py)
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="Ray is not installed")
 def test_sweep_returns_what_it_prints(tmp_path, capsys, monkeypatch, request):

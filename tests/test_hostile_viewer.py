@@ -54,6 +54,7 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+@pytest.mark.slow  # it watches the idle viewer's CPU time for seconds
 @pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="Linux /proc")
 def test_an_idle_viewer_takes_next_to_no_cpu(server):
     """No page connected, playing: at most 3 % of a core over 5 s (6.5-8 % before, the sim
